@@ -710,7 +710,7 @@ fn bench_writes_a_row_per_structure_and_run_json() {
         assert_eq!(r[18], "200", "every ray verified: {r:?}");
         assert!(r[12].parse::<f64>().unwrap() > 0.0, "{r:?}");
     }
-    assert_eq!(rows[1][4], "builder=binned,bins=16,leaf=4");
+    assert_eq!(rows[1][4], "builder=binned,bins=16,leaf=4,width=4");
     assert!(
         rows[1][13].parse::<f64>().unwrap() > 0.0,
         "bvh counts nodes"

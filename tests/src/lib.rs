@@ -52,11 +52,12 @@ pub struct Failure {
     pub detail: String,
 }
 
-/// Checks every registered structure against naive on every ray kind of `scene`.
+/// Checks every registered structure, in every traversal form, against naive on every
+/// ray kind of `scene`.
 /// Returns the failures (empty when all agree) and the number of rays compared.
 pub fn check_scene(scene: &Scene) -> (Vec<Failure>, usize) {
     let naive = AnyAccel::build(&AccelConfig::Naive, &scene.prims);
-    let structures: Vec<_> = AccelConfig::all()
+    let structures: Vec<_> = AccelConfig::all_forms()
         .iter()
         .map(|c| AnyAccel::build(c, &scene.prims))
         .collect();

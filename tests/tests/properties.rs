@@ -55,7 +55,7 @@ proptest! {
     #[test]
     fn every_structure_matches_naive(prims in scene(), rays in prop::collection::vec(ray(), 1..40)) {
         let naive = AnyAccel::build(&AccelConfig::Naive, &prims);
-        let built: Vec<_> = AccelConfig::all().iter().map(|c| AnyAccel::build(c, &prims)).collect();
+        let built: Vec<_> = AccelConfig::all_forms().iter().map(|c| AnyAccel::build(c, &prims)).collect();
         for r in &rays {
             let expected = Answers::of(&naive.accel, r);
             prop_assert!(expected.is_consistent(), "naive inconsistent on {r:?}: {expected:?}");

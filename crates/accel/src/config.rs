@@ -74,7 +74,7 @@ pub const STRUCTURES: &[(&str, &str)] = &[
     ),
     (
         "bvh",
-        "our binary BVH: builder=binned|sweep|median|midpoint, bins=2..256 (binned), leaf=1..255",
+        "our BVH, binary build, 4-wide traversal: builder=binned|sweep|median|midpoint, bins=2..256 (binned), leaf=1..255, width=4|2 (2: pbrt-v4's binary nodes)",
     ),
     (
         "obvhs-cwbvh",
@@ -112,6 +112,25 @@ impl AccelConfig {
             .iter()
             .map(|(name, _)| Self::parse(name).expect("registered names parse"))
             .collect()
+    }
+
+    /// [`AccelConfig::all`] and, after it, the alternative traversal forms of a
+    /// registered structure (the binary `bvh:width=2`): what the conformance suite
+    /// checks, so that every form a user can pick is proven to give naive's answers.
+    pub fn all_forms() -> Vec<AccelConfig> {
+        let mut out = Self::all();
+        out.extend(
+            BvhConfig::WIDTHS
+                .into_iter()
+                .filter(|&w| w != BvhConfig::DEFAULT_WIDTH)
+                .map(|width| {
+                    AccelConfig::Bvh(BvhConfig {
+                        width,
+                        ..BvhConfig::default()
+                    })
+                }),
+        );
+        out
     }
 
     /// Parses one `name[:k=v,k=v]`.
@@ -195,8 +214,11 @@ impl AccelConfig {
             AccelConfig::KdMidpoint(p) | AccelConfig::KdMedian(p) => p.params_string(),
             AccelConfig::KdSah(p) => p.params_string(),
             AccelConfig::Bvh(c) => match c.builder {
-                SplitRule::Binned => format!("builder=binned,bins={},leaf={}", c.bins, c.leaf),
-                rule => format!("builder={},leaf={}", rule.name(), c.leaf),
+                SplitRule::Binned => format!(
+                    "builder=binned,bins={},leaf={},width={}",
+                    c.bins, c.leaf, c.width
+                ),
+                rule => format!("builder={},leaf={},width={}", rule.name(), c.leaf, c.width),
             },
             AccelConfig::ObvhsCwbvh(c) | AccelConfig::ObvhsBvh2(c) => {
                 format!("preset={}", c.preset.name())
@@ -232,7 +254,7 @@ fn get_in(
     })
 }
 
-/// `bvh:builder=...,bins=...,leaf=...`.
+/// `bvh:builder=...,bins=...,leaf=...,width=...`.
 fn parse_bvh(params: &mut Params) -> Result<BvhConfig, ParamError> {
     let names = || {
         SplitRule::ALL
@@ -266,10 +288,17 @@ fn parse_bvh(params: &mut Params) -> Result<BvhConfig, ParamError> {
         }
     })?;
     let leaf = get_in(params, "leaf", BvhConfig::DEFAULT_LEAF, BvhConfig::LEAF)?;
+    let width = params.get_with("width", BvhConfig::DEFAULT_WIDTH, |s| {
+        s.parse()
+            .ok()
+            .filter(|w| BvhConfig::WIDTHS.contains(w))
+            .ok_or_else(|| "valid: 2, 4".to_string())
+    })?;
     Ok(BvhConfig {
         builder,
         bins: bins.unwrap_or(BvhConfig::DEFAULT_BINS),
         leaf,
+        width,
     })
 }
 
@@ -327,9 +356,9 @@ mod tests {
             AccelConfig::Bvh(BvhConfig::default())
         );
         let c = AccelConfig::parse("bvh:bins=32,leaf=2").unwrap();
-        assert_eq!(c.label(), "bvh:builder=binned,bins=32,leaf=2");
-        let c = AccelConfig::parse("bvh:builder=sweep").unwrap();
-        assert_eq!(c.params_string(), "builder=sweep,leaf=4");
+        assert_eq!(c.label(), "bvh:builder=binned,bins=32,leaf=2,width=4");
+        let c = AccelConfig::parse("bvh:builder=sweep,width=2").unwrap();
+        assert_eq!(c.params_string(), "builder=sweep,leaf=4,width=2");
         assert_eq!(
             AccelConfig::parse("obvhs-cwbvh").unwrap().label(),
             "obvhs-cwbvh:preset=medium"
@@ -339,8 +368,10 @@ mod tests {
         assert_eq!(list.len(), 2);
         assert_eq!(list[1].label(), "obvhs-bvh2:preset=fastest");
         for builder in ["binned", "sweep", "median", "midpoint"] {
-            for leaf in [1, 8] {
-                let c = AccelConfig::parse(&format!("bvh:builder={builder},leaf={leaf}")).unwrap();
+            for (leaf, width) in [(1, 2), (8, 4)] {
+                let c =
+                    AccelConfig::parse(&format!("bvh:builder={builder},leaf={leaf},width={width}"))
+                        .unwrap();
                 assert_eq!(AccelConfig::parse(&c.label()).unwrap(), c);
             }
         }
@@ -363,11 +394,18 @@ mod tests {
         assert!(bad("bvh:leaf=0").contains("1..=255"));
         assert!(bad("bvh:builder=sah").contains("binned, sweep, median, midpoint"));
         assert!(bad("bvh:builder=sweep,bins=8").contains("only builder=binned"));
+        assert!(bad("bvh:width=8").contains("valid: 2, 4"));
+        let forms: Vec<_> = AccelConfig::all_forms().iter().map(|c| c.label()).collect();
+        assert_eq!(forms.len(), AccelConfig::all().len() + 1);
+        assert_eq!(
+            forms.last().unwrap(),
+            "bvh:builder=binned,bins=16,leaf=4,width=2"
+        );
         assert!(bad("obvhs-cwbvh:preset=quick").contains("very_slow"));
         let e = AccelConfig::parse("bvh:lef=2").unwrap_err().to_string();
         assert_eq!(
             e,
-            "bvh: unknown parameter 'lef' (valid: builder, bins, leaf)"
+            "bvh: unknown parameter 'lef' (valid: builder, bins, leaf, width)"
         );
     }
 

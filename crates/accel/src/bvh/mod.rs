@@ -1,11 +1,13 @@
 //! Our bounding volume hierarchy (`bvh`): a binary tree built top-down by one of four
-//! split rules, then flattened into pbrt-v4's 32-byte depth-first node array for an
-//! ordered, explicit-stack traversal.
+//! split rules, then written out in one of two traversal forms for an ordered,
+//! explicit-stack traversal: pbrt-v4's 32-byte binary nodes (`width=2`), or 4-wide nodes
+//! with lane-parallel box tests (`width=4`, the default).
 //!
 //! One file per operation: [`build`] (the shared top-down recursion, leaf creation, the
 //! median and midpoint rules), `build_binned` and `build_sweep` (the two SAH split
-//! searches), [`flatten`] (build form to traversal form), [`node`] (both forms) and
-//! `traverse` (the three queries).
+//! searches), [`flatten`] and [`wide`] (build form to the two traversal forms), [`node`]
+//! (the build form and binary nodes), `traverse` (the three queries and the binary walk)
+//! and `traverse_wide` (the 4-wide walk).
 
 pub mod build;
 mod build_binned;
@@ -13,6 +15,8 @@ mod build_sweep;
 pub mod flatten;
 pub mod node;
 mod traverse;
+mod traverse_wide;
+pub mod wide;
 
 use crate::accelerator::{Accelerator, BuildInfo};
 use crate::prims::PrimitiveSet;
@@ -21,8 +25,12 @@ use crate::stats::Stats;
 use node::{LinearNode, NodePair};
 use raylab_geom::{Hit, Ray};
 use serde::{Deserialize, Serialize};
+use std::marker::PhantomData;
 use std::ops::ControlFlow;
 use std::time::Duration;
+use traverse::{ARRAY_STACK, ArrayStack, BinaryWalk, VecStack};
+use traverse_wide::WideWalk;
+use wide::WideNode;
 
 /// How each node's primitives are divided between its two children.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -61,7 +69,7 @@ impl SplitRule {
     ];
 }
 
-/// Build parameters of [`Bvh`]: `bvh:builder=binned,bins=16,leaf=4`.
+/// Build parameters of [`Bvh`]: `bvh:builder=binned,bins=16,leaf=4,width=4`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct BvhConfig {
@@ -72,6 +80,8 @@ pub struct BvhConfig {
     /// Most primitives a leaf may hold. SAH builders make a leaf earlier when its cost
     /// is no more than the best split's; median and midpoint split down to this size.
     pub leaf: u32,
+    /// Children per node of the traversal form: 2 (pbrt-v4's binary nodes) or 4.
+    pub width: u32,
 }
 
 impl BvhConfig {
@@ -88,6 +98,11 @@ impl BvhConfig {
     /// Allowed leaf sizes: a leaf's count is stored in a `u16` of the node, and larger
     /// leaves would only measure the kernel.
     pub const LEAF: std::ops::RangeInclusive<u32> = 1..=255;
+    /// Default width: the 4-wide form (measured against the binary form in the
+    /// closing note of issue 6 and in `results/`).
+    pub const DEFAULT_WIDTH: u32 = 4;
+    /// The traversal forms there are.
+    pub const WIDTHS: [u32; 2] = [2, 4];
 }
 
 impl Default for BvhConfig {
@@ -96,21 +111,28 @@ impl Default for BvhConfig {
             builder: SplitRule::Binned,
             bins: Self::DEFAULT_BINS,
             leaf: Self::DEFAULT_LEAF,
+            width: Self::DEFAULT_WIDTH,
         }
     }
 }
 
-/// A binary BVH over a [`PrimitiveSet`] in traversal form: [`LinearNode`]s in sibling
-/// pairs written depth first (an interior node's children at `offset` and `offset + 1`),
-/// and the primitive ids of the leaves, each primitive exactly once.
+/// The traversal form of a [`Bvh`].
+#[derive(Clone, Debug)]
+enum Form {
+    /// [`LinearNode`]s in sibling pairs written depth first (an interior node's children
+    /// at `offset` and `offset + 1`); `depth` is that of the deepest leaf, the root at 0.
+    Binary { pairs: Vec<NodePair>, depth: u32 },
+    /// [`WideNode`]s, the root first; `depth` counts the wide nodes on the longest path.
+    Wide { nodes: Vec<WideNode>, depth: u32 },
+}
+
+/// A BVH over a [`PrimitiveSet`] in traversal form, and the primitive ids of the
+/// leaves, each primitive exactly once.
 #[derive(Clone, Debug)]
 pub struct Bvh<'p> {
     prims: &'p PrimitiveSet,
-    pairs: Vec<NodePair>,
+    form: Form,
     prim_ids: Vec<u32>,
-    /// Depth of the deepest leaf (root at 0): the traversal stack never holds more
-    /// entries than this.
-    depth: u32,
     config: BvhConfig,
 }
 
@@ -118,12 +140,23 @@ impl<'p> Bvh<'p> {
     /// Builds over `prims` with `config`.
     pub fn build(prims: &'p PrimitiveSet, config: BvhConfig) -> Self {
         let tree = build::build(prims, &config);
-        let flat = flatten::flatten(&tree);
+        let form = if config.width == 2 {
+            let flat = flatten::flatten(&tree);
+            Form::Binary {
+                pairs: flat.pairs,
+                depth: flat.depth,
+            }
+        } else {
+            let wide = wide::collapse(&tree);
+            Form::Wide {
+                nodes: wide.nodes,
+                depth: wide.depth,
+            }
+        };
         Self {
             prims,
-            pairs: flat.pairs,
+            form,
             prim_ids: tree.prim_ids,
-            depth: flat.depth,
             config,
         }
     }
@@ -133,15 +166,31 @@ impl<'p> Bvh<'p> {
         self.config
     }
 
-    /// Node `index` (0 is the root).
-    #[inline(always)]
-    pub fn node(&self, index: usize) -> &LinearNode {
-        &self.pairs[index / 2].0[index % 2]
+    /// The binary form's sibling pairs; empty for the wide form.
+    pub fn pairs(&self) -> &[NodePair] {
+        match &self.form {
+            Form::Binary { pairs, .. } => pairs,
+            Form::Wide { .. } => &[],
+        }
     }
 
-    /// Every node that is part of the tree (the root's padding sibling left out).
+    /// The wide form's nodes, the root first; empty for the binary form.
+    pub fn wide_nodes(&self) -> &[WideNode] {
+        match &self.form {
+            Form::Wide { nodes, .. } => nodes,
+            Form::Binary { .. } => &[],
+        }
+    }
+
+    /// Node `index` of the binary form (0 is the root).
+    #[inline(always)]
+    pub fn node(&self, index: usize) -> &LinearNode {
+        &self.pairs()[index / 2].0[index % 2]
+    }
+
+    /// Every node of the binary form (the root's padding sibling left out).
     pub fn nodes(&self) -> impl Iterator<Item = &LinearNode> {
-        self.pairs
+        self.pairs()
             .iter()
             .flat_map(|p| p.0.iter())
             .enumerate()
@@ -154,30 +203,152 @@ impl<'p> Bvh<'p> {
         &self.prim_ids
     }
 
-    /// Depth of the deepest leaf.
+    /// Depth of the traversal form: of the deepest leaf (root at 0) in the binary form,
+    /// wide nodes on the longest path in the wide form.
     pub fn depth(&self) -> u32 {
-        self.depth
+        match self.form {
+            Form::Binary { depth, .. } | Form::Wide { depth, .. } => depth,
+        }
     }
 
-    /// The tree's cost under the shared scoring function.
-    fn sah_cost(&self) -> Option<f64> {
-        let root = self.pairs.first()?.0[0];
-        let nodes = self.nodes().map(|n| {
-            let area = n.bounds.surface_area() as f64;
-            if n.is_leaf() {
-                SahNode::Leaf {
-                    area,
-                    prims: n.count as usize,
-                }
-            } else {
-                SahNode::Interior { area }
+    /// Interior nodes and leaves of the traversal form.
+    fn node_counts(&self) -> (u64, u64) {
+        match &self.form {
+            Form::Binary { .. } => {
+                let leaves = self.nodes().filter(|n| n.is_leaf()).count() as u64;
+                (self.nodes().count() as u64 - leaves, leaves)
             }
-        });
-        Some(tree_cost(
-            root.bounds.surface_area() as f64,
-            nodes,
-            SahConstants::SCORING,
-        ))
+            Form::Wide { nodes, .. } => {
+                let leaves = nodes
+                    .iter()
+                    .map(|n| n.count[..n.len as usize].iter().filter(|&&c| c > 0).count())
+                    .sum::<usize>();
+                (nodes.len() as u64, leaves as u64)
+            }
+        }
+    }
+
+    /// The traversal form's cost under the shared scoring function: each node that a
+    /// ray visits counts once, whatever its width, as the traversal counts it.
+    fn sah_cost(&self) -> Option<f64> {
+        match &self.form {
+            Form::Binary { pairs, .. } => {
+                let root = pairs.first()?.0[0];
+                let nodes = self.nodes().map(|n| {
+                    let area = n.bounds.surface_area() as f64;
+                    if n.is_leaf() {
+                        SahNode::Leaf {
+                            area,
+                            prims: n.count as usize,
+                        }
+                    } else {
+                        SahNode::Interior { area }
+                    }
+                });
+                Some(tree_cost(
+                    root.bounds.surface_area() as f64,
+                    nodes,
+                    SahConstants::SCORING,
+                ))
+            }
+            Form::Wide { nodes, .. } => {
+                let root = nodes.first()?.bounds();
+                let interior = nodes.iter().map(|n| SahNode::Interior {
+                    area: n.bounds().surface_area() as f64,
+                });
+                let leaves = nodes.iter().flat_map(|n| {
+                    (0..n.len as usize)
+                        .filter(|&i| n.count[i] > 0)
+                        .map(|i| SahNode::Leaf {
+                            area: n.lane_bounds(i).surface_area() as f64,
+                            prims: n.count[i] as usize,
+                        })
+                });
+                Some(tree_cost(
+                    root.surface_area() as f64,
+                    interior.chain(leaves),
+                    SahConstants::SCORING,
+                ))
+            }
+        }
+    }
+
+    /// Form and stack size picked once per query: the walks are monomorphised over both.
+    #[inline(always)]
+    fn with_walk<R>(&self, run: impl WalkUser<R>) -> R {
+        let prim_ids = self.prim_ids.as_slice();
+        match &self.form {
+            Form::Binary { pairs, depth } => {
+                let depth = *depth;
+                if depth as usize <= ARRAY_STACK {
+                    run.run(&BinaryWalk::<ArrayStack> {
+                        pairs,
+                        prim_ids,
+                        depth,
+                        stack: PhantomData,
+                    })
+                } else {
+                    run.run(&BinaryWalk::<VecStack> {
+                        pairs,
+                        prim_ids,
+                        depth,
+                        stack: PhantomData,
+                    })
+                }
+            }
+            Form::Wide { nodes, depth } => {
+                let depth = *depth;
+                if (wide::WIDTH - 1) * depth as usize <= ARRAY_STACK {
+                    run.run(&WideWalk::<ArrayStack> {
+                        nodes,
+                        prim_ids,
+                        depth,
+                        stack: PhantomData,
+                    })
+                } else {
+                    run.run(&WideWalk::<VecStack> {
+                        nodes,
+                        prim_ids,
+                        depth,
+                        stack: PhantomData,
+                    })
+                }
+            }
+        }
+    }
+}
+
+/// A query over whichever [`traverse::Walk`] the tree has.
+trait WalkUser<R> {
+    fn run<W: traverse::Walk>(self, walk: &W) -> R;
+}
+
+/// [`Accelerator::closest_hit`] as a [`WalkUser`].
+struct Closest<'a, S> {
+    prims: &'a PrimitiveSet,
+    ray: &'a Ray,
+    stats: &'a mut S,
+}
+
+impl<S: Stats> WalkUser<Option<Hit>> for Closest<'_, S> {
+    #[inline(always)]
+    fn run<W: traverse::Walk>(self, walk: &W) -> Option<Hit> {
+        traverse::closest(self.prims, walk, self.ray, self.stats)
+    }
+}
+
+/// [`Accelerator::for_each_hit`] as a [`WalkUser`].
+struct Each<'a, S, F> {
+    prims: &'a PrimitiveSet,
+    ray: &'a Ray,
+    stats: &'a mut S,
+    f: F,
+}
+
+impl<S: Stats, F: FnMut(Hit) -> ControlFlow<()>> WalkUser<ControlFlow<()>> for Each<'_, S, F> {
+    #[inline(always)]
+    fn run<W: traverse::Walk>(self, walk: &W) -> ControlFlow<()> {
+        traverse::each(self.prims, walk, self.ray, self.stats, self.f)
     }
 }
 
@@ -188,7 +359,11 @@ impl Accelerator for Bvh<'_> {
 
     #[inline]
     fn closest_hit<S: Stats>(&self, ray: &Ray, stats: &mut S) -> Option<Hit> {
-        traverse::closest_hit(self, ray, stats)
+        self.with_walk(Closest {
+            prims: self.prims,
+            ray,
+            stats,
+        })
     }
 
     #[inline]
@@ -198,19 +373,25 @@ impl Accelerator for Bvh<'_> {
         stats: &mut S,
         f: F,
     ) -> ControlFlow<()> {
-        traverse::for_each_hit(self, ray, stats, f)
+        self.with_walk(Each {
+            prims: self.prims,
+            ray,
+            stats,
+            f,
+        })
     }
 
     fn info(&self) -> BuildInfo {
-        let leaves = self.nodes().filter(|n| n.is_leaf()).count() as u64;
+        let (nodes, leaves) = self.node_counts();
         BuildInfo {
-            nodes: self.nodes().count() as u64 - leaves,
+            nodes,
             leaves,
             prim_refs: self.prim_ids.len() as u64,
-            max_depth: self.depth,
+            max_depth: self.depth(),
             bytes: (std::mem::size_of::<Self>()
-                + self.pairs.len() * std::mem::size_of::<NodePair>()
-                + self.prim_ids.len() * std::mem::size_of::<u32>()) as u64,
+                + std::mem::size_of_val(self.pairs())
+                + std::mem::size_of_val(self.wide_nodes())
+                + std::mem::size_of_val(self.prim_ids.as_slice())) as u64,
             build_time: Duration::ZERO,
             sah_cost: self.sah_cost(),
         }
@@ -224,24 +405,27 @@ mod tests {
     use crate::testing::{
         assert_matches_naive, degenerate_scenes, geometric_planes, rays_for, soup,
     };
-    use raylab_geom::Vec3;
+    use raylab_geom::{Aabb, Vec3};
 
     fn configs() -> Vec<BvhConfig> {
         let mut out = Vec::new();
         for builder in SplitRule::ALL {
             for leaf in [1, 4] {
-                out.push(BvhConfig {
-                    builder,
-                    bins: 8,
-                    leaf,
-                });
+                for width in BvhConfig::WIDTHS {
+                    out.push(BvhConfig {
+                        builder,
+                        bins: 8,
+                        leaf,
+                        width,
+                    });
+                }
             }
         }
         out
     }
 
     /// Each primitive exactly once, leaves within the size limit, interior nodes'
-    /// boxes holding their children's, depth as reported.
+    /// boxes holding their children's, depth as reported; in either form.
     fn check_structure(bvh: &Bvh<'_>) {
         let n = bvh.prims.len();
         let mut ids = bvh.prim_ids.clone();
@@ -249,31 +433,67 @@ mod tests {
         assert_eq!(ids, (0..n as u32).collect::<Vec<_>>());
         let mut seen = 0;
         let mut deepest = 0;
-        let mut work = if bvh.pairs.is_empty() {
-            vec![]
-        } else {
-            vec![(0usize, 0u32)]
+        // Every leaf's prims lie in its box.
+        let mut leaf = |bounds: Aabb, first: u32, count: usize, d: u32| {
+            assert!(count > 0 && count as u32 <= bvh.config.leaf);
+            seen += count;
+            deepest = deepest.max(d);
+            for &id in &bvh.prim_ids[first as usize..][..count] {
+                assert_eq!(bounds.union(bvh.prims.prim_bounds(id)), bounds);
+            }
         };
-        while let Some((i, d)) = work.pop() {
-            let node = bvh.node(i);
-            if node.is_leaf() {
-                assert!(node.count as u32 <= bvh.config.leaf);
-                seen += node.count as usize;
-                deepest = deepest.max(d);
-                for &id in &bvh.prim_ids[node.offset as usize..][..node.count as usize] {
-                    let b = bvh.prims.prim_bounds(id);
-                    assert_eq!(node.bounds.union(b), node.bounds);
+        match &bvh.form {
+            Form::Binary { pairs, .. } => {
+                let mut work = if pairs.is_empty() {
+                    vec![]
+                } else {
+                    vec![(0, 0)]
+                };
+                while let Some((i, d)) = work.pop() {
+                    let node = bvh.node(i);
+                    if node.is_leaf() {
+                        leaf(node.bounds, node.offset, node.count as usize, d);
+                    } else {
+                        assert_eq!(node.offset % 2, 0, "siblings share a pair");
+                        for c in [node.offset as usize, node.offset as usize + 1] {
+                            assert_eq!(node.bounds.union(bvh.node(c).bounds), node.bounds);
+                            work.push((c, d + 1));
+                        }
+                    }
                 }
-            } else {
-                assert_eq!(node.offset % 2, 0, "siblings share a pair");
-                for c in [node.offset as usize, node.offset as usize + 1] {
-                    assert_eq!(node.bounds.union(bvh.node(c).bounds), node.bounds);
-                    work.push((c, d + 1));
+            }
+            Form::Wide { nodes, .. } => {
+                let mut reached = vec![false; nodes.len()];
+                let mut work = if nodes.is_empty() {
+                    vec![]
+                } else {
+                    vec![(0, 0)]
+                };
+                while let Some((i, d)) = work.pop() {
+                    let node = &nodes[i];
+                    assert!(!std::mem::replace(&mut reached[i], true), "node {i} twice");
+                    assert!((1..=wide::WIDTH as u8).contains(&node.len));
+                    // Only a root over one leaf has a single lane.
+                    assert!(node.len > 1 || (i == 0 && node.count[0] > 0));
+                    for lane in 0..node.len as usize {
+                        let b = node.lane_bounds(lane);
+                        if node.count[lane] > 0 {
+                            leaf(b, node.child[lane], node.count[lane] as usize, d + 1);
+                        } else {
+                            let c = node.child[lane] as usize;
+                            assert_eq!(b, nodes[c].bounds(), "a lane's box is its child's");
+                            work.push((c, d + 1));
+                        }
+                    }
+                    for lane in node.len as usize..wide::WIDTH {
+                        assert!(node.lane_bounds(lane).is_empty());
+                    }
                 }
+                assert!(reached.iter().all(|&r| r), "every node reachable");
             }
         }
         assert_eq!(seen, n);
-        assert_eq!(deepest, bvh.depth);
+        assert_eq!(deepest, bvh.depth());
     }
 
     #[test]
@@ -313,7 +533,10 @@ mod tests {
             (SplitRule::Midpoint, 16),
             (SplitRule::Sweep, 16),
         ];
-        for (builder, bins) in cases {
+        for ((builder, bins), width) in cases
+            .into_iter()
+            .flat_map(|c| BvhConfig::WIDTHS.map(|w| (c, w)))
+        {
             let leaf = 1;
             let bvh = Bvh::build(
                 &prims,
@@ -321,10 +544,13 @@ mod tests {
                     builder,
                     bins,
                     leaf,
+                    width,
                 },
             );
+            // The wide walk pushes up to three entries per level.
+            let entries = bvh.depth() as usize * if width == 2 { 1 } else { 3 };
             if builder != SplitRule::Sweep {
-                assert!(bvh.depth() > 64, "{builder:?}: depth {}", bvh.depth());
+                assert!(entries > ARRAY_STACK, "{builder:?}: depth {}", bvh.depth());
             }
             check_structure(&bvh);
             assert_matches_naive(&format!("{builder:?}"), &bvh, &rays);
@@ -355,8 +581,8 @@ mod tests {
                 &prims,
                 BvhConfig {
                     builder,
-                    bins: 16,
                     leaf: 8,
+                    ..BvhConfig::default()
                 },
             );
             let info = bvh.info();
@@ -366,8 +592,8 @@ mod tests {
             &prims,
             BvhConfig {
                 builder: SplitRule::Median,
-                bins: 16,
                 leaf: 8,
+                ..BvhConfig::default()
             },
         );
         assert_eq!(bvh.info().leaves, 1, "median makes leaves by count only");
@@ -376,25 +602,44 @@ mod tests {
     #[test]
     fn counters_count_the_traversal() {
         let prims = PrimitiveSet::new(soup(500, 0.1, 9), vec![]).unwrap();
-        let bvh = Bvh::build(&prims, BvhConfig::default());
-        let mut c = Counters::default();
         let rays = rays_for(&prims, 50, 4);
-        for r in &rays {
-            bvh.closest_hit(r, &mut c);
+        let mut leaves_of = Vec::new();
+        for width in BvhConfig::WIDTHS {
+            let bvh = Bvh::build(
+                &prims,
+                BvhConfig {
+                    width,
+                    ..BvhConfig::default()
+                },
+            );
+            let mut c = Counters::default();
+            for r in &rays {
+                bvh.closest_hit(r, &mut c);
+            }
+            assert!(c.nodes_visited >= rays.len() as u64);
+            // Every child's box at each interior node reached.
+            assert!(c.boxes_tested > c.nodes_visited, "{c:?}");
+            assert!(c.leaves_visited > 0 && c.prims_tested >= c.leaves_visited);
+            assert!(c.prims_tested < 500 * rays.len() as u64 / 4, "{c:?}");
+            let info = bvh.info();
+            assert_eq!(info.prim_refs, 500);
+            assert!(info.sah_cost.unwrap() > 1.0);
+            let (node_bytes, interior) = if width == 2 {
+                (64 * bvh.pairs().len(), info.leaves - 1)
+            } else {
+                // At least two lanes per node except a lone leaf root; a tree of
+                // `l` leaves has at most `l - 1` binary interior nodes, so fewer wide.
+                assert!(info.nodes < info.leaves, "{info:?}");
+                (128 * bvh.wide_nodes().len(), info.nodes)
+            };
+            assert_eq!(info.nodes, interior, "width {width}");
+            assert_eq!(
+                info.bytes as usize,
+                std::mem::size_of::<Bvh<'_>>() + node_bytes + 4 * 500
+            );
+            leaves_of.push(info.leaves);
         }
-        assert!(c.nodes_visited >= rays.len() as u64);
-        // The root's box, then both children's at each interior node reached.
-        assert!(c.boxes_tested > c.nodes_visited, "{c:?}");
-        assert!(c.leaves_visited > 0 && c.prims_tested >= c.leaves_visited);
-        assert!(c.prims_tested < 500 * rays.len() as u64 / 4, "{c:?}");
-        let info = bvh.info();
-        assert_eq!(info.prim_refs, 500);
-        assert_eq!(info.nodes + 1, info.leaves, "a binary tree");
-        assert!(info.sah_cost.unwrap() > 1.0);
-        assert_eq!(
-            info.bytes as usize,
-            std::mem::size_of::<Bvh<'_>>() + 64 * bvh.pairs.len() + 4 * 500
-        );
+        assert_eq!(leaves_of[0], leaves_of[1], "the wide form keeps the leaves");
     }
 
     #[test]

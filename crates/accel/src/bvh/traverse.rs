@@ -1,6 +1,8 @@
-//! The three queries: ordered depth-first traversal with an explicit stack.
+//! The three queries: ordered depth-first traversal with an explicit stack, over either
+//! traversal form. The queries' leaf logic is written once, over the [`Walk`] trait; the
+//! binary walk is here and the 4-wide one in `traverse_wide`.
 //!
-//! At an interior node both children's boxes are tested (so a missed child is never
+//! At an interior node of the binary form both children's boxes are tested (so a missed child is never
 //! pushed, and a pushed one carries its entry distance for culling when popped); when
 //! both are hit, the child on the near side of the split plane (the first child when the
 //! ray's direction is positive on the split axis, the second otherwise; pbrt-v4's
@@ -19,8 +21,8 @@
 //!
 //! [`RayBoxTest`]: raylab_geom::aabb::RayBoxTest
 
-use super::Bvh;
-use crate::prims::PreparedRay;
+use super::node::NodePair;
+use crate::prims::{PreparedRay, PrimitiveSet};
 use crate::stats::Stats;
 use glam::{BVec3A, Vec3A};
 use raylab_geom::float::gamma;
@@ -34,19 +36,19 @@ pub const T_SLACK: f32 = 1.0 / 4096.0;
 
 /// The interval `(lo, hi)` widened by [`T_SLACK`] on both sides (`t` is never negative).
 #[inline(always)]
-fn widen(lo: f32, hi: f32) -> (f32, f32) {
+pub(super) fn widen(lo: f32, hi: f32) -> (f32, f32) {
     (lo * (1.0 - T_SLACK), hi * (1.0 + T_SLACK))
 }
 
 /// Depth up to which the traversal stack lives in a fixed array on the thread's stack.
 /// Binned SAH trees over 10M triangles are about 30 deep; 64 leaves room for uneven ones.
-const ARRAY_STACK: usize = 64;
+pub(super) const ARRAY_STACK: usize = 64;
 
 /// A pending node: its index and the entry distance its box test gave.
-type Pending = (u32, f32);
+pub(super) type Pending = (u32, f32);
 
 /// A traversal stack of pending nodes with room for `depth` entries.
-trait NodeStack {
+pub(super) trait NodeStack {
     /// An empty stack with room for `depth` entries.
     fn with_depth(depth: usize) -> Self;
     /// Pushes a pending node.
@@ -56,7 +58,7 @@ trait NodeStack {
 }
 
 /// The stack for trees no deeper than `ARRAY_STACK`.
-struct ArrayStack {
+pub(super) struct ArrayStack {
     items: [Pending; ARRAY_STACK],
     len: usize,
 }
@@ -83,7 +85,7 @@ impl NodeStack for ArrayStack {
 }
 
 /// The stack for deeper trees: allocated once per query with exactly `depth` slots.
-struct VecStack(Vec<Pending>);
+pub(super) struct VecStack(Vec<Pending>);
 
 impl NodeStack for VecStack {
     fn with_depth(depth: usize) -> Self {
@@ -101,7 +103,7 @@ impl NodeStack for VecStack {
 }
 
 /// Conservative widening of the exit distance: `RayBoxTest`'s own `1 + 2γ(3)` (Ize 2013).
-const FAR_SCALE: f32 = 1.0 + 2.0 * gamma(3);
+pub(super) const FAR_SCALE: f32 = 1.0 + 2.0 * gamma(3);
 
 /// [`RayBoxTest`]'s slab test on glam's four-lane `Vec3A`: the same operations in the
 /// same order on the same inputs, so the same intervals. The `0·∞ = NaN` of a ray lying
@@ -140,42 +142,58 @@ impl BoxRay {
     }
 }
 
-/// The closest hit under the tie rule.
-pub fn closest_hit<S: Stats>(bvh: &Bvh<'_>, ray: &Ray, stats: &mut S) -> Option<Hit> {
-    if bvh.depth as usize <= ARRAY_STACK {
-        closest::<S, ArrayStack>(bvh, ray, stats)
-    } else {
-        closest::<S, VecStack>(bvh, ray, stats)
+/// A traversal form: visits, depth first and near child first, every leaf whose box
+/// meets `(t_min, t_cull())`, where `t_cull` may shrink as leaves are processed; stops
+/// when `leaf` breaks.
+pub(super) trait Walk {
+    /// Calls `leaf` with each visited leaf's primitive ids.
+    fn walk<S: Stats>(
+        &self,
+        pr: &PreparedRay,
+        stats: &mut S,
+        t_min: f32,
+        t_cull: impl FnMut() -> f32,
+        leaf: impl FnMut(&[u32], &mut S) -> ControlFlow<()>,
+    ) -> ControlFlow<()>;
+}
+
+/// The binary form's walk with stack `St`.
+pub(super) struct BinaryWalk<'a, St> {
+    /// Sibling pairs, the root first.
+    pub pairs: &'a [NodePair],
+    /// Leaf primitive ids.
+    pub prim_ids: &'a [u32],
+    /// Depth of the deepest leaf.
+    pub depth: u32,
+    /// The stack type.
+    pub stack: std::marker::PhantomData<St>,
+}
+
+impl<St: NodeStack> Walk for BinaryWalk<'_, St> {
+    #[inline(always)]
+    fn walk<S: Stats>(
+        &self,
+        pr: &PreparedRay,
+        stats: &mut S,
+        t_min: f32,
+        t_cull: impl FnMut() -> f32,
+        leaf: impl FnMut(&[u32], &mut S) -> ControlFlow<()>,
+    ) -> ControlFlow<()> {
+        walk::<S, St>(self, pr, stats, t_min, t_cull, leaf)
     }
 }
 
-/// Every hit, until `f` breaks.
-pub fn for_each_hit<S: Stats, F: FnMut(Hit) -> ControlFlow<()>>(
-    bvh: &Bvh<'_>,
-    ray: &Ray,
-    stats: &mut S,
-    f: F,
-) -> ControlFlow<()> {
-    if bvh.depth as usize <= ARRAY_STACK {
-        each::<S, ArrayStack, F>(bvh, ray, stats, f)
-    } else {
-        each::<S, VecStack, F>(bvh, ray, stats, f)
-    }
-}
-
-/// Depth-first traversal calling `leaf` on every leaf whose box meets
-/// `(t_min, t_cull())`, where `t_cull` may shrink as leaves are processed; stops when
-/// `leaf` breaks.
+/// [`Walk::walk`] of the binary form.
 #[inline(always)]
 fn walk<S: Stats, St: NodeStack>(
-    bvh: &Bvh<'_>,
+    bvh: &BinaryWalk<'_, St>,
     pr: &PreparedRay,
     stats: &mut S,
     t_min: f32,
     mut t_cull: impl FnMut() -> f32,
     mut leaf: impl FnMut(&[u32], &mut S) -> ControlFlow<()>,
 ) -> ControlFlow<()> {
-    let pairs = bvh.pairs.as_slice();
+    let pairs = bvh.pairs;
     let Some(root) = pairs.first().map(|p| &p.0[0]) else {
         return ControlFlow::Continue(());
     };
@@ -237,15 +255,19 @@ fn walk<S: Stats, St: NodeStack>(
     }
 }
 
+/// The closest hit under the tie rule.
 #[inline(always)]
-fn closest<S: Stats, St: NodeStack>(bvh: &Bvh<'_>, ray: &Ray, stats: &mut S) -> Option<Hit> {
+pub(super) fn closest<S: Stats, W: Walk>(
+    prims: &PrimitiveSet,
+    form: &W,
+    ray: &Ray,
+    stats: &mut S,
+) -> Option<Hit> {
     let pr = PreparedRay::new(ray);
     let (t_min, t_max) = widen(ray.tmin, ray.tmax);
     let best = std::cell::Cell::new(None::<Hit>);
     let cull = std::cell::Cell::new(t_max);
-    let prims = bvh.prims;
-    let _ = walk::<S, St>(
-        bvh,
+    let _ = form.walk(
         &pr,
         stats,
         t_min,
@@ -267,18 +289,18 @@ fn closest<S: Stats, St: NodeStack>(bvh: &Bvh<'_>, ray: &Ray, stats: &mut S) -> 
     best.get()
 }
 
+/// Every hit, until `f` breaks.
 #[inline(always)]
-fn each<S: Stats, St: NodeStack, F: FnMut(Hit) -> ControlFlow<()>>(
-    bvh: &Bvh<'_>,
+pub(super) fn each<S: Stats, W: Walk, F: FnMut(Hit) -> ControlFlow<()>>(
+    prims: &PrimitiveSet,
+    form: &W,
     ray: &Ray,
     stats: &mut S,
     mut f: F,
 ) -> ControlFlow<()> {
     let pr = PreparedRay::new(ray);
     let (t_min, t_max) = widen(ray.tmin, ray.tmax);
-    let prims = bvh.prims;
-    walk::<S, St>(
-        bvh,
+    form.walk(
         &pr,
         stats,
         t_min,

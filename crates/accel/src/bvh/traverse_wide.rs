@@ -1,0 +1,153 @@
+//! The walk of the 4-wide form.
+//!
+//! A node's four slab tests run lane-parallel on glam's `Vec4`, with the same operations
+//! on the same inputs as the binary form's test, so each lane's entry distance is the
+//! one the binary walk computes for that box. Hit lanes are visited nearest entry first:
+//! the nearest is entered at once, the others pushed farthest first (ties by lane, for a
+//! deterministic order). A popped entry is skipped when it starts beyond the culling
+//! distance, exactly as in the binary walk.
+//!
+//! Only an interior node pushes, at most `WIDTH - 1` entries, and only while one of its
+//! children is being walked, so the stack never holds more than
+//! `(WIDTH - 1) · depth` entries: it is sized from the depth as in the binary walk.
+
+use super::traverse::{FAR_SCALE, NodeStack, Walk};
+use super::wide::{WIDTH, WideNode};
+use crate::prims::PreparedRay;
+use crate::stats::Stats;
+use glam::Vec4;
+use std::ops::ControlFlow;
+
+/// Pending entries flag leaves with this bit of the node word: the low bits are then a
+/// lane's position `node · WIDTH + lane`, whose leaf range the node holds.
+const LEAF: u32 = 1 << 31;
+
+/// The wide form's walk with stack `St`.
+pub(super) struct WideWalk<'a, St> {
+    /// Nodes, the root first.
+    pub nodes: &'a [WideNode],
+    /// Leaf primitive ids.
+    pub prim_ids: &'a [u32],
+    /// Wide nodes on the longest root-to-leaf path.
+    pub depth: u32,
+    /// The stack type.
+    pub stack: std::marker::PhantomData<St>,
+}
+
+/// The ray as the lane-parallel slab test reads it: origin and reciprocal direction
+/// splatted per axis, and per axis which corner (0 lower, 1 upper) is the near plane.
+struct BoxRay4 {
+    origin: [Vec4; 3],
+    inv_dir: [Vec4; 3],
+    near: [usize; 3],
+}
+
+impl BoxRay4 {
+    #[inline(always)]
+    fn new(pr: &PreparedRay) -> Self {
+        let (o, inv, neg) = (pr.ray.origin, pr.boxes.inv_dir(), pr.boxes.neg());
+        Self {
+            origin: [Vec4::splat(o.x), Vec4::splat(o.y), Vec4::splat(o.z)],
+            inv_dir: [Vec4::splat(inv.x), Vec4::splat(inv.y), Vec4::splat(inv.z)],
+            near: neg.map(usize::from),
+        }
+    }
+
+    /// Entry distances of the four lanes within `[tmin, tmax]`, and the mask of lanes
+    /// whose box the ray meets.
+    ///
+    /// The running maximum is the *second* operand of each `max` (and the running
+    /// minimum of each `min`): `_mm_max_ps`/`_mm_min_ps` return the second operand when
+    /// either is NaN, so the `0·∞ = NaN` of a ray in a slab's plane is dropped, as
+    /// `f32::max` drops it in the scalar test.
+    #[inline(always)]
+    fn entries(&self, n: &WideNode, tmin: f32, tmax: f32) -> (Vec4, u32) {
+        let mut t0 = Vec4::splat(tmin);
+        let mut t1 = Vec4::splat(tmax);
+        for a in 0..3 {
+            let near = self.near[a] & 1;
+            let lo = (n.bounds[near][a] - self.origin[a]) * self.inv_dir[a];
+            let hi = (n.bounds[near ^ 1][a] - self.origin[a]) * self.inv_dir[a] * FAR_SCALE;
+            t0 = lo.max(t0);
+            t1 = hi.min(t1);
+        }
+        let used = (1u32 << n.len) - 1;
+        (t0, t0.cmple(t1).bitmask() & used)
+    }
+}
+
+impl<St: NodeStack> Walk for WideWalk<'_, St> {
+    #[inline(always)]
+    fn walk<S: Stats>(
+        &self,
+        pr: &PreparedRay,
+        stats: &mut S,
+        t_min: f32,
+        mut t_cull: impl FnMut() -> f32,
+        mut leaf: impl FnMut(&[u32], &mut S) -> ControlFlow<()>,
+    ) -> ControlFlow<()> {
+        if self.nodes.is_empty() {
+            return ControlFlow::Continue(());
+        }
+        let br = BoxRay4::new(pr);
+        let mut stack = St::with_depth((WIDTH - 1) * self.depth as usize);
+        let mut next = 0u32;
+        loop {
+            if next & LEAF != 0 {
+                let (node, lane) = ((next & !LEAF) as usize / WIDTH, next as usize % WIDTH);
+                let n = &self.nodes[node];
+                let start = n.child[lane] as usize;
+                stats.node_visited();
+                stats.leaf_visited();
+                leaf(&self.prim_ids[start..][..n.count[lane] as usize], stats)?;
+            } else {
+                let n = &self.nodes[next as usize];
+                stats.node_visited();
+                for _ in 0..n.len {
+                    stats.box_tested();
+                }
+                let (t, mut mask) = br.entries(n, t_min, t_cull());
+                if mask != 0 {
+                    let t = t.to_array();
+                    let reference = |lane: usize| {
+                        if n.count[lane] > 0 {
+                            LEAF | (next * WIDTH as u32 + lane as u32)
+                        } else {
+                            n.child[lane]
+                        }
+                    };
+                    // Hit lanes, nearest last, by insertion (at most four).
+                    let mut hits = [(0u32, 0.0f32); WIDTH];
+                    let mut k = 0;
+                    while mask != 0 {
+                        let lane = mask.trailing_zeros() as usize;
+                        mask &= mask - 1;
+                        let item = (reference(lane), t[lane]);
+                        let mut j = k;
+                        while j > 0 && hits[j - 1].1 < item.1 {
+                            hits[j] = hits[j - 1];
+                            j -= 1;
+                        }
+                        hits[j] = item;
+                        k += 1;
+                    }
+                    for &pending in &hits[..k - 1] {
+                        stack.push(pending);
+                    }
+                    next = hits[k - 1].0;
+                    continue;
+                }
+            }
+            loop {
+                match stack.pop() {
+                    Some((node, entry)) if entry <= t_cull() => {
+                        next = node;
+                        break;
+                    }
+                    Some(_) => {}
+                    None => return ControlFlow::Continue(()),
+                }
+            }
+        }
+    }
+}
