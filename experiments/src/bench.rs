@@ -11,6 +11,7 @@
 use crate::output::{AtomicFile, STDOUT, create_parent_dirs};
 use crate::provenance::git_commit;
 use anyhow::{Context, Result, anyhow, bail};
+use raylab_accel::verify::differs;
 use raylab_accel::{
     AccelConfig, Accelerator, Answers, AnyAccel, BuildInfo, Built, Counters, NoStats,
 };
@@ -175,6 +176,7 @@ pub fn run(args: &BenchArgs) -> Result<u64> {
         }
         None => None,
     };
+    crate::print_kernel_notes(&configs);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.threads)
         .build()
@@ -270,7 +272,7 @@ fn measure(
     let mismatches = rays
         .iter()
         .zip(reference)
-        .filter(|(r, want)| Answers::of(&built.accel, r).compare(want).any_difference())
+        .filter(|(r, want)| differs(&built.accel, r, want))
         .count() as u64;
     // Naive itself is timed on the verified sample only: that is what was affordable.
     let timed = if matches!(config, AccelConfig::Naive) {

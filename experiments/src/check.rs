@@ -7,6 +7,7 @@
 
 use crate::output::{AtomicFile, STDOUT, create_parent_dirs};
 use anyhow::{Context, Result, anyhow, bail};
+use raylab_accel::verify::differs;
 use raylab_accel::{AccelConfig, Accelerator, Answers, AnyAccel, Counted, Counters};
 use raylab_scene::{RayKind, Scene, generate_rays};
 use std::io::Write;
@@ -122,6 +123,7 @@ pub fn run(args: &CheckArgs) -> Result<u64> {
     };
     // Only once every input is known good: bad input prints one line, the error.
     scenes.iter().for_each(crate::print_scene_notes);
+    crate::print_kernel_notes(&configs);
 
     let mut rows = Vec::new();
     for scene in &scenes {
@@ -204,7 +206,7 @@ fn check_scene(
             let mismatches = rays
                 .iter()
                 .zip(&reference)
-                .filter(|(ray, want)| Answers::of(&b.accel, ray).compare(want).any_difference())
+                .filter(|(ray, want)| differs(&b.accel, ray, want))
                 .count() as u64;
             // Work is counted in a pass of its own, so the comparison above stays uncounted.
             let mut counters = Counters::default();

@@ -94,6 +94,18 @@ fn print_scene_notes(scene: &raylab_scene::Scene) {
     }
 }
 
+/// Says, for each structure that answers with its own kernels (Embree), how its
+/// mismatches are counted.
+fn print_kernel_notes(configs: &[raylab_accel::AccelConfig]) {
+    for c in configs.iter().filter(|c| !c.own_kernels()) {
+        eprintln!(
+            "raylab: note: {}: answers with its own kernels; its mismatches count rays whose \
+             hit or miss or primitive ids differ from naive's, not bits",
+            c.name()
+        );
+    }
+}
+
 /// clap's usage error as one line: its first paragraph (the message and any list of
 /// missing arguments) joined, without the `error:` prefix, the usage and the help hint,
 /// so that usage errors look like every other error of this binary.

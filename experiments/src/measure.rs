@@ -3,6 +3,7 @@
 //! query, then one separate counted pass of the same code, and answers checked against
 //! naive before any speed is reported (tinybvh's speed test does the same).
 
+use raylab_accel::verify::differs;
 use raylab_accel::{Accelerator, Answers, AnyAccel, Counters, NoStats};
 use raylab_geom::Ray;
 use raylab_scene::RayKind;
@@ -124,7 +125,7 @@ pub fn count<A: Accelerator>(accel: &A, rays: &[Ray], query: Query) -> Counters 
 pub fn mismatches(reference: &[Answers], accel: &AnyAccel<'_>, rays: &[Ray]) -> u64 {
     rays.iter()
         .zip(reference)
-        .filter(|(r, want)| Answers::of(accel, r).compare(want).any_difference())
+        .filter(|(r, want)| differs(accel, r, want))
         .count() as u64
 }
 

@@ -951,3 +951,50 @@ fn stress_quick_prints_every_row_writes_the_csv_and_passes() {
         );
     }
 }
+
+/// `--accel embree` (cargo feature `embree`): checked by primitive ids, said so on
+/// stderr, benched with its counters empty.
+#[cfg(feature = "embree")]
+#[test]
+fn embree_is_checked_by_primitive_ids_and_benched_without_counts() {
+    let o = raylab(&[
+        "check",
+        "--scene",
+        "builtin:soup?n=2000&seed=3",
+        "--accel",
+        "embree,bvh",
+        "--rays",
+        "500",
+    ]);
+    let out = stdout(&o);
+    assert_eq!(o.status.code(), Some(0), "{out}{}", stderr(&o));
+    assert!(out.contains("embree:quality=medium,threads=1"), "{out}");
+    assert!(out.ends_with("mismatches: 0\n"), "{out}");
+    assert!(stderr(&o).contains("embree: answers with its own kernels"));
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("b.csv");
+    let o = raylab(&[
+        "bench",
+        "--scene",
+        "builtin:soup?n=2000&seed=3",
+        "--accel",
+        "embree:quality=high",
+        "--rays",
+        "300",
+        "--repeats",
+        "1",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let rows: Vec<csv::StringRecord> = csv::Reader::from_reader(text.as_bytes())
+        .records()
+        .map(Result::unwrap)
+        .collect();
+    assert_eq!(rows.len(), 1, "{text}");
+    assert_eq!(&rows[0][3], "embree");
+    assert_eq!(&rows[0][4], "quality=high,threads=1");
+    assert_eq!(&rows[0][13], "", "no node counts: empty, not 0");
+    assert_eq!(&rows[0][17], "0", "{text}");
+}

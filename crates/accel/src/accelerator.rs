@@ -37,6 +37,12 @@ pub trait Accelerator: Send + Sync {
     /// What the build produced and what it cost.
     fn info(&self) -> BuildInfo;
 
+    /// True when it answers with raylab's own primitive kernels, so that its answers
+    /// must equal naive's bit for bit; false for a library with its own (Embree).
+    fn own_kernels(&self) -> bool {
+        true
+    }
+
     /// Which counters its traversal reports (all, unless it says otherwise).
     fn counted(&self) -> Counted {
         Counted::ALL

@@ -44,6 +44,9 @@ pub enum AccelConfig {
     ObvhsCwbvh(ObvhsConfig),
     /// obvhs's binary BVH.
     ObvhsBvh2(ObvhsConfig),
+    /// Embree 3, with its own kernels (cargo feature `embree`; not in [`AccelConfig::all`]).
+    #[cfg(feature = "embree")]
+    Embree(crate::embree::EmbreeConfig),
 }
 
 /// The registered structures: name and one-line description, in `all` order.
@@ -83,6 +86,16 @@ pub const STRUCTURES: &[(&str, &str)] = &[
     (
         "obvhs-bvh2",
         "obvhs 0.4 binary BVH, PLOC-built: preset=fastest|very_fast|fast|medium|slow|very_slow",
+    ),
+];
+
+/// Structures compiled in by a cargo feature: they parse by name but are not in
+/// [`AccelConfig::all`], because they answer with other kernels than ours.
+pub const OPTIONAL: &[(&str, &str)] = &[
+    #[cfg(feature = "embree")]
+    (
+        "embree",
+        "Embree 3.13 with its own kernels, compared by primitive ids: quality=low|medium|high, threads=0..256 (build threads; 0 all)",
     ),
 ];
 
@@ -147,11 +160,14 @@ impl AccelConfig {
             "bvh" => AccelConfig::Bvh(parse_bvh(&mut params)?),
             "obvhs-cwbvh" => AccelConfig::ObvhsCwbvh(parse_obvhs(&mut params)?),
             "obvhs-bvh2" => AccelConfig::ObvhsBvh2(parse_obvhs(&mut params)?),
+            #[cfg(feature = "embree")]
+            "embree" => AccelConfig::Embree(parse_embree(&mut params)?),
             _ => {
                 return Err(ConfigError::UnknownStructure {
                     name: name.into(),
                     valid: STRUCTURES
                         .iter()
+                        .chain(OPTIONAL)
                         .map(|(n, _)| *n)
                         .collect::<Vec<_>>()
                         .join(", "),
@@ -189,6 +205,16 @@ impl AccelConfig {
         Ok(out)
     }
 
+    /// False for a structure that answers with its own kernels (Embree), whose answers
+    /// are compared by primitive ids; see [`crate::Accelerator::own_kernels`].
+    pub fn own_kernels(&self) -> bool {
+        match self {
+            #[cfg(feature = "embree")]
+            AccelConfig::Embree(_) => false,
+            _ => true,
+        }
+    }
+
     /// The structure's registered name.
     pub fn name(&self) -> &'static str {
         match self {
@@ -201,6 +227,8 @@ impl AccelConfig {
             AccelConfig::Bvh(_) => "bvh",
             AccelConfig::ObvhsCwbvh(_) => "obvhs-cwbvh",
             AccelConfig::ObvhsBvh2(_) => "obvhs-bvh2",
+            #[cfg(feature = "embree")]
+            AccelConfig::Embree(_) => "embree",
         }
     }
 
@@ -222,6 +250,10 @@ impl AccelConfig {
             },
             AccelConfig::ObvhsCwbvh(c) | AccelConfig::ObvhsBvh2(c) => {
                 format!("preset={}", c.preset.name())
+            }
+            #[cfg(feature = "embree")]
+            AccelConfig::Embree(c) => {
+                format!("quality={},threads={}", c.quality.name(), c.threads)
             }
         }
     }
@@ -300,6 +332,21 @@ fn parse_bvh(params: &mut Params) -> Result<BvhConfig, ParamError> {
         leaf,
         width,
     })
+}
+
+/// `embree:quality=...,threads=...`.
+#[cfg(feature = "embree")]
+fn parse_embree(params: &mut Params) -> Result<crate::embree::EmbreeConfig, ParamError> {
+    use crate::embree::{EmbreeConfig, EmbreeQuality};
+    let default = EmbreeConfig::default();
+    let quality = params.get_with("quality", default.quality, |s| {
+        EmbreeQuality::ALL
+            .into_iter()
+            .find(|q| q.name() == s)
+            .ok_or_else(|| "valid: low, medium, high".to_string())
+    })?;
+    let threads = get_in(params, "threads", default.threads, 0..=256)?;
+    Ok(EmbreeConfig { quality, threads })
 }
 
 /// `obvhs-*:preset=...`.

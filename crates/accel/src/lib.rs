@@ -9,6 +9,8 @@ pub mod accelerator;
 pub mod bvh;
 pub mod clip;
 pub mod config;
+#[cfg(feature = "embree")]
+pub mod embree;
 pub mod grid;
 pub mod kdtree;
 pub mod naive;

@@ -33,6 +33,9 @@ pub enum AnyAccel<'p> {
     ObvhsCwbvh(ObvhsCwbvh<'p>),
     /// See [`ObvhsBvh2`].
     ObvhsBvh2(ObvhsBvh2<'p>),
+    /// See [`crate::embree::Embree`].
+    #[cfg(feature = "embree")]
+    Embree(crate::embree::Embree<'p>),
 }
 
 /// A built structure with the config it came from and its measured build time.
@@ -68,6 +71,8 @@ impl<'p> AnyAccel<'p> {
             AccelConfig::Bvh(c) => AnyAccel::Bvh(Bvh::build(prims, *c)),
             AccelConfig::ObvhsCwbvh(c) => AnyAccel::ObvhsCwbvh(ObvhsCwbvh::build(prims, *c)),
             AccelConfig::ObvhsBvh2(c) => AnyAccel::ObvhsBvh2(ObvhsBvh2::build(prims, *c)),
+            #[cfg(feature = "embree")]
+            AccelConfig::Embree(c) => AnyAccel::Embree(crate::embree::Embree::build(prims, *c)),
         };
         let build_time = start.elapsed();
         let info = BuildInfo {
@@ -92,6 +97,8 @@ macro_rules! dispatch {
             AnyAccel::Bvh($a) => $body,
             AnyAccel::ObvhsCwbvh($a) => $body,
             AnyAccel::ObvhsBvh2($a) => $body,
+            #[cfg(feature = "embree")]
+            AnyAccel::Embree($a) => $body,
         }
     };
 }
@@ -123,6 +130,10 @@ impl Accelerator for AnyAccel<'_> {
 
     fn info(&self) -> BuildInfo {
         dispatch!(self, a => a.info())
+    }
+
+    fn own_kernels(&self) -> bool {
+        dispatch!(self, a => a.own_kernels())
     }
 
     fn counted(&self) -> Counted {

@@ -19,6 +19,18 @@ pub struct Answers {
     pub all: Vec<Hit>,
 }
 
+/// Whether `accel`'s answers for `ray` differ from `want`: bit for bit when it traces
+/// with raylab's kernels ([`Accelerator::own_kernels`]), by primitive ids otherwise.
+pub fn differs<A: Accelerator>(accel: &A, ray: &Ray, want: &Answers) -> bool {
+    let got = Answers::of(accel, ray);
+    let d = if accel.own_kernels() {
+        got.compare(want)
+    } else {
+        got.compare_ids(want)
+    };
+    d.any_difference()
+}
+
 /// Which of the answers differ.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Disagreement {
@@ -60,6 +72,22 @@ impl Answers {
             closest: self.closest != other.closest,
             any: self.any != other.any,
             all: self.all != other.all,
+        }
+    }
+
+    /// Which answers differ from `other` when only hit or miss and primitive ids count:
+    /// how answers from another kernel (Embree's) are compared, whose `t`, `u`, `v`
+    /// round differently from ours.
+    pub fn compare_ids(&self, other: &Answers) -> Disagreement {
+        let ids = |a: &Answers| {
+            let mut ids: Vec<u32> = a.all.iter().map(|h| h.prim).collect();
+            ids.dedup();
+            ids
+        };
+        Disagreement {
+            closest: self.closest.map(|h| h.prim) != other.closest.map(|h| h.prim),
+            any: self.any != other.any,
+            all: ids(self) != ids(other),
         }
     }
 
@@ -191,5 +219,23 @@ mod tests {
         assert!(miss.is_consistent());
         let d = a.compare(&miss);
         assert!(d.closest && d.any && d.all);
+        assert_eq!(a.compare_ids(&miss), d);
+        // Another kernel's rounding: same primitives, different bits.
+        let mut nudged = a.clone();
+        for h in nudged.closest.iter_mut().chain(&mut nudged.all) {
+            h.t = h.t.next_up();
+            h.u = 0.25;
+        }
+        assert!(a.compare(&nudged).closest && a.compare(&nudged).all);
+        assert!(!a.compare_ids(&nudged).any_difference());
+        let mut other = nudged.clone();
+        other.all.pop();
+        assert_eq!(
+            a.compare_ids(&other),
+            Disagreement {
+                all: true,
+                ..Disagreement::default()
+            }
+        );
     }
 }

@@ -1,0 +1,252 @@
+//! Embree 3 as a second external baseline (`embree`, cargo feature `embree`): Intel's
+//! production BVH and its own triangle and sphere kernels, through `raylab-embree`.
+//!
+//! Unlike the obvhs adapters, this one cannot put our kernel in the loop (that would take
+//! user geometry, which measures a callback, not Embree), so its answers are Embree's:
+//! `t`, `u`, `v` round differently from ours, and at exactly equal `t` Embree keeps
+//! whichever primitive it meets first instead of applying the tie rule. Its agreement
+//! with naive is therefore compared by primitive ids ([`crate::verify::differs`]) and
+//! reported, not required, and it is not among [`AccelConfig::all`].
+//!
+//! - The open interval `(tmin, tmax)` is handed over as `[next_up(tmin), next_down(tmax)]`,
+//!   since Embree accepts hits at both ends.
+//! - `for_each_hit` repeats `rtcIntersect1` from just beyond each hit found: a second
+//!   primitive at exactly the same `t` (coincident triangles) is not reported. Shadow
+//!   rays that stop at the first opaque blocker use `rtcOccluded1` instead.
+//! - Embree exposes no traversal counts, so every counter is unavailable (empty in the
+//!   CSV, not 0), and its memory is not visible to us: `bytes` counts only the adapter.
+//! - Build threads: `threads=1` (the default) makes the build single-threaded, for
+//!   per-core comparisons; tracing is always on the caller's threads.
+//! - A failure inside Embree (it could not make a device, say) panics with Embree's
+//!   error: [`AnyAccel::build`](crate::AnyAccel::build) has no error path, and no input
+//!   the loaders accept triggers one.
+//!
+//! [`AccelConfig::all`]: crate::AccelConfig::all
+
+use crate::accelerator::{Accelerator, BuildInfo};
+use crate::prims::PrimitiveSet;
+use crate::stats::{Counted, Stats};
+use raylab_embree::{EmbreeScene, Quality};
+use raylab_geom::{Hit, Ray};
+use serde::{Deserialize, Serialize};
+use std::ops::ControlFlow;
+use std::time::Duration;
+
+/// Embree's build quality, as `embree:quality=low|medium|high` names it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum EmbreeQuality {
+    /// `RTC_BUILD_QUALITY_LOW`: Morton-code build.
+    Low,
+    /// `RTC_BUILD_QUALITY_MEDIUM`: binned SAH, Embree's default.
+    Medium,
+    /// `RTC_BUILD_QUALITY_HIGH`: binned SAH with spatial splits.
+    High,
+}
+
+impl EmbreeQuality {
+    /// Every quality, in the order the CLI lists them.
+    pub const ALL: [Self; 3] = [Self::Low, Self::Medium, Self::High];
+
+    /// The name used in `embree:quality=...`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Low => "low",
+            Self::Medium => "medium",
+            Self::High => "high",
+        }
+    }
+}
+
+/// Build parameters of [`Embree`]: `embree:quality=medium,threads=1`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EmbreeConfig {
+    /// Build quality.
+    pub quality: EmbreeQuality,
+    /// Build threads; 0 lets Embree use every core.
+    pub threads: u32,
+}
+
+impl Default for EmbreeConfig {
+    fn default() -> Self {
+        Self {
+            quality: EmbreeQuality::Medium,
+            threads: 1,
+        }
+    }
+}
+
+/// An Embree scene over a [`PrimitiveSet`].
+#[derive(Debug)]
+pub struct Embree<'p> {
+    prims: &'p PrimitiveSet,
+    scene: EmbreeScene,
+}
+
+impl<'p> Embree<'p> {
+    /// Builds over `prims` with `config`; panics with Embree's error if Embree fails.
+    pub fn build(prims: &'p PrimitiveSet, config: EmbreeConfig) -> Self {
+        let tris: Vec<[[f32; 3]; 3]> = prims
+            .triangles()
+            .iter()
+            .map(|t| t.v.map(|v| v.to_array()))
+            .collect();
+        let spheres: Vec<([f32; 3], f32)> = prims
+            .spheres()
+            .iter()
+            .map(|s| (s.center.to_array(), s.radius))
+            .collect();
+        let quality = match config.quality {
+            EmbreeQuality::Low => Quality::Low,
+            EmbreeQuality::Medium => Quality::Medium,
+            EmbreeQuality::High => Quality::High,
+        };
+        let scene = EmbreeScene::new(&tris, &spheres, config.threads, quality)
+            .unwrap_or_else(|e| panic!("{e}"));
+        Self { prims, scene }
+    }
+
+    /// Embree's nearest hit in the open interval `(tmin, tmax)`.
+    fn nearest(&self, ray: &Ray, tmin: f32) -> Option<Hit> {
+        let h = self.scene.intersect(
+            ray.origin.to_array(),
+            ray.dir.to_array(),
+            tmin.next_up(),
+            ray.tmax.next_down(),
+        )?;
+        Some(Hit {
+            t: h.t,
+            prim: h.prim,
+            u: h.u,
+            v: h.v,
+        })
+    }
+}
+
+impl Accelerator for Embree<'_> {
+    fn prims(&self) -> &PrimitiveSet {
+        self.prims
+    }
+
+    fn closest_hit<S: Stats>(&self, ray: &Ray, _stats: &mut S) -> Option<Hit> {
+        self.nearest(ray, ray.tmin)
+    }
+
+    fn for_each_hit<S: Stats, F: FnMut(Hit) -> ControlFlow<()>>(
+        &self,
+        ray: &Ray,
+        _stats: &mut S,
+        mut f: F,
+    ) -> ControlFlow<()> {
+        let mut from = ray.tmin;
+        while let Some(h) = self.nearest(ray, from) {
+            f(h)?;
+            from = h.t;
+        }
+        ControlFlow::Continue(())
+    }
+
+    fn any_hit<S: Stats>(&self, ray: &Ray, _stats: &mut S) -> bool {
+        self.scene.occluded(
+            ray.origin.to_array(),
+            ray.dir.to_array(),
+            ray.tmin.next_up(),
+            ray.tmax.next_down(),
+        )
+    }
+
+    fn info(&self) -> BuildInfo {
+        BuildInfo {
+            prim_refs: self.prims.len() as u64,
+            bytes: std::mem::size_of::<Self>() as u64,
+            build_time: Duration::ZERO,
+            ..BuildInfo::default()
+        }
+    }
+
+    fn own_kernels(&self) -> bool {
+        false
+    }
+
+    fn counted(&self) -> Counted {
+        Counted {
+            nodes: false,
+            boxes: false,
+            prims: false,
+            leaves: false,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::naive::Naive;
+    use crate::stats::NoStats;
+    use crate::testing::{rays_for, soup};
+    use crate::verify::Answers;
+
+    #[test]
+    fn embree_agrees_with_naive_on_a_soup_by_primitive_and_closely_in_t() {
+        let prims = PrimitiveSet::new(soup(3000, 0.08, 5), vec![]).unwrap();
+        let rays = rays_for(&prims, 2000, 2);
+        let naive = Naive::build(&prims);
+        for quality in EmbreeQuality::ALL {
+            let embree = Embree::build(
+                &prims,
+                EmbreeConfig {
+                    quality,
+                    threads: 1,
+                },
+            );
+            let (mut hits, mut differ, mut worst) = (0, 0, 0.0f32);
+            for r in &rays {
+                let want = Answers::of(&naive, r);
+                let got = Answers::of(&embree, r);
+                assert!(got.is_consistent() || got.all.len() > 1, "{r:?}: {got:?}");
+                if got.compare_ids(&want).any_difference() {
+                    differ += 1;
+                }
+                if let (Some(a), Some(b)) = (want.closest, got.closest) {
+                    hits += 1;
+                    if a.prim == b.prim {
+                        worst = worst.max((a.t - b.t).abs() / a.t);
+                    }
+                }
+            }
+            assert!(hits > 500, "{quality:?}: {hits} hits");
+            // Grazing rays may land on a neighbour; a handful in 2000, not more.
+            assert!(
+                differ <= 4,
+                "{quality:?}: {differ} of {} differ",
+                rays.len()
+            );
+            assert!(worst < 1e-5, "{quality:?}: relative t error {worst}");
+        }
+    }
+
+    #[test]
+    fn the_interval_is_open_at_both_ends() {
+        let prims = PrimitiveSet::new(soup(1, 0.5, 4), vec![]).unwrap();
+        let t = prims.triangles()[0];
+        let c = (t.v[0] + t.v[1] + t.v[2]) / 3.0;
+        let n = (t.v[1] - t.v[0]).cross(t.v[2] - t.v[0]).normalize();
+        let embree = Embree::build(&prims, EmbreeConfig::default());
+        let through = Ray::new(c + n, -n);
+        let h = embree.closest_hit(&through, &mut NoStats).unwrap();
+        assert_eq!(h.prim, 0);
+        let short = Ray {
+            tmax: h.t,
+            ..through
+        };
+        assert_eq!(embree.closest_hit(&short, &mut NoStats), None);
+        assert!(!embree.any_hit(&short, &mut NoStats));
+        let late = Ray {
+            tmin: h.t,
+            ..through
+        };
+        assert_eq!(embree.closest_hit(&late, &mut NoStats), None);
+        assert!(embree.any_hit(&through, &mut NoStats));
+    }
+}
