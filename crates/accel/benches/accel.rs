@@ -61,7 +61,7 @@ const RAYS: usize = 1000;
 
 fn structures(large: bool) -> Vec<AccelConfig> {
     // Naive on the large soup would take seconds per iteration and says nothing new.
-    AccelConfig::all()
+    AccelConfig::all_forms()
         .into_iter()
         .filter(|c| !(large && matches!(c, AccelConfig::Naive)))
         .collect()
