@@ -1,5 +1,7 @@
-//! Proptest-driven fuzzing of the scene loaders (cargo-fuzz needs a nightly toolchain,
-//! which this project's CI does not have): random bytes and mutated valid files for the
+//! Proptest-driven fuzzing of the scene loaders, the part that runs in CI (the
+//! coverage-guided cargo-fuzz targets in `fuzz/` need a sanitizer flag that a stable
+//! toolchain takes only with `RUSTC_BOOTSTRAP=1`, and minutes per target, so they are run
+//! by hand; see the README): random bytes and mutated valid files for the
 //! OBJ, PLY (ascii and binary), glTF (JSON and GLB) and TOML loaders. Any input may be
 //! refused with a `LoadError`; none may panic. Inputs are at most a few KiB, so every
 //! case is fast.

@@ -1,0 +1,6 @@
+//! The PLY loader on arbitrary bytes.
+#![no_main]
+
+mod common;
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| common::load("s.ply", data));
