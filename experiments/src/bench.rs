@@ -5,15 +5,17 @@
 //! warm-up pass over the ray set, `--repeats` timed passes (median, min, max) of the query
 //! the ray kind calls for (closest hit for primary, secondary and random rays; any hit
 //! for shadow rays), then a separate counted pass for the work per ray. The ray set is
-//! made once and shared. Rows follow DESIGN.md's CSV schema; `run.json` beside the CSV
-//! records the machine, the compiler and the command line.
+//! made once and shared. Rows are in the one results schema ([`Record`], which
+//! `raylab plot` redraws); `run.json` beside the CSV records the machine, the compiler
+//! and the command line.
 
 use crate::output::{AtomicFile, STDOUT, create_parent_dirs};
 use crate::provenance::git_commit;
+use crate::record::{Record, to_csv};
 use anyhow::{Context, Result, anyhow, bail};
 use raylab_accel::verify::differs;
 use raylab_accel::{
-    AccelConfig, Accelerator, Answers, AnyAccel, BuildInfo, Built, Counters, NoStats,
+    AccelConfig, Accelerator, Answers, AnyAccel, BuildInfo, Built, Counters, NoStats, SahConstants,
 };
 use raylab_geom::Ray;
 use raylab_scene::{RayKind, Scene, generate_rays};
@@ -68,38 +70,14 @@ const MAX_RAYS: usize = 100_000_000;
 const MAX_REPEATS: usize = 1000;
 const MAX_THREADS: usize = 1024;
 
-/// Header of the CSV: DESIGN.md's columns, with `verified_rays` (how many rays were
-/// checked against naive) before `seed`.
-pub const CSV_HEADER: [&str; 21] = [
-    "experiment",
-    "scene",
-    "prims",
-    "accel",
-    "params",
-    "ray_kind",
-    "rays",
-    "threads",
-    "build_ms",
-    "trace_ms_median",
-    "trace_ms_min",
-    "trace_ms_max",
-    "mrays_per_s",
-    "nodes_per_ray",
-    "prims_per_ray",
-    "mem_bytes",
-    "sah_cost",
-    "mismatches",
-    "verified_rays",
-    "seed",
-    "commit",
-];
-
 /// One structure's measurements.
 #[derive(Clone, Debug)]
 struct Row {
     config: AccelConfig,
     /// Rays traced in each timed pass.
     rays: usize,
+    /// Rays in the set (more than `rays` for naive on a sample).
+    rays_in_set: usize,
     /// Median build time.
     build: Duration,
     /// Timed passes, sorted.
@@ -204,7 +182,7 @@ pub fn run(args: &BenchArgs) -> Result<u64> {
     let mismatches: u64 = rows.iter().map(|r| r.mismatches).sum();
 
     if let Some((csv_file, json_file, csv_path, json_path)) = out {
-        let csv = csv_bytes(&rows, &scene, kind, args, &commit)
+        let csv = to_csv(&records(&rows, &scene, kind, args, &commit))
             .with_context(|| format!("cannot write '{}'", csv_path.display()))?;
         csv_file.commit(&csv)?;
         let info = RunInfo {
@@ -299,6 +277,7 @@ fn measure(
     Row {
         config: config.clone(),
         rays: timed.len(),
+        rays_in_set: rays.len(),
         build: builds[builds.len() / 2],
         passes,
         nodes_per_ray: per_ray(counted.nodes_visited(&counters)),
@@ -348,47 +327,48 @@ fn ms(d: Duration) -> f64 {
     d.as_secs_f64() * 1e3
 }
 
-/// An optional number as a CSV cell: empty when not applicable.
-fn cell(v: Option<f64>) -> String {
-    v.map(|x| x.to_string()).unwrap_or_default()
-}
-
-/// The rows as CSV under [`CSV_HEADER`].
-fn csv_bytes(
+/// The rows in the one results schema ([`Record`]), so `raylab plot` draws them too.
+fn records(
     rows: &[Row],
     scene: &Scene,
     kind: RayKind,
     args: &BenchArgs,
     commit: &str,
-) -> std::io::Result<Vec<u8>> {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    w.write_record(CSV_HEADER)?;
-    for r in rows {
-        w.write_record([
-            args.experiment.clone(),
-            scene.name.clone(),
-            scene.prims.len().to_string(),
-            r.config.name().to_owned(),
-            r.config.params_string(),
-            kind.to_string(),
-            r.rays.to_string(),
-            args.threads.to_string(),
-            ms(r.build).to_string(),
-            ms(r.median()).to_string(),
-            ms(r.passes[0]).to_string(),
-            ms(r.passes[r.passes.len() - 1]).to_string(),
-            r.mrays_per_s().to_string(),
-            cell(r.nodes_per_ray),
-            cell(r.prims_per_ray),
-            r.info.bytes.to_string(),
-            cell(r.info.sah_cost),
-            r.mismatches.to_string(),
-            r.verified.to_string(),
-            args.seed.to_string(),
-            commit.to_owned(),
-        ])?;
-    }
-    w.into_inner().map_err(|e| e.into_error())
+) -> Vec<Record> {
+    let machine = crate::provenance::cpu_model();
+    rows.iter()
+        .map(|r| Record {
+            experiment: args.experiment.clone(),
+            scene: scene.name.clone(),
+            prims: scene.prims.len() as u64,
+            accel: r.config.name().to_owned(),
+            params: r.config.params_string(),
+            ray_kind: kind.to_string(),
+            rays: r.rays_in_set as u64,
+            sample: (r.rays < r.rays_in_set).then_some(r.rays as u64),
+            threads: args.threads as u32,
+            variant: r.config.params_string(),
+            build_ms: Some(ms(r.build)),
+            trace_ms_median: Some(ms(r.median())),
+            trace_ms_min: Some(ms(r.passes[0])),
+            trace_ms_max: Some(ms(r.passes[r.passes.len() - 1])),
+            mrays_per_s: Some(r.mrays_per_s()),
+            nodes_per_ray: r.nodes_per_ray,
+            prims_per_ray: r.prims_per_ray,
+            mem_bytes: Some(r.info.bytes),
+            sah_cost: r.info.sah_cost,
+            measured_cost: r.nodes_per_ray.zip(r.prims_per_ray).map(|(n, p)| {
+                SahConstants::SCORING.traversal * n + SahConstants::SCORING.intersection * p
+            }),
+            error_metric: String::new(),
+            error: None,
+            mismatches: Some(r.mismatches),
+            verified: Some(r.verified as u64),
+            seed: args.seed,
+            commit: commit.to_owned(),
+            machine: machine.clone(),
+        })
+        .collect()
 }
 
 /// Prints the rows as an aligned table.

@@ -11,7 +11,7 @@ use std::path::Path;
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Record {
     /// Experiment kind (`scaling`, `scenes`, `params`, `sah-vs-measured`, `time-vs-error`,
-    /// `ablation`, `bench`).
+    /// `ablation`), or `bench` (or `raylab bench --experiment`'s name).
     pub experiment: String,
     /// Scene name as resolved.
     pub scene: String,
@@ -56,8 +56,13 @@ pub struct Record {
     pub error_metric: String,
     /// The error measured.
     pub error: Option<f64>,
-    /// Rays whose answers differ from naive's.
+    /// Rays whose answers differ from naive's, among `verified`.
     pub mismatches: Option<u64>,
+    /// Rays whose answers were compared with naive's (a prefix of the set on scenes
+    /// where naive cannot afford them all); empty when none were. Absent from files
+    /// written before it existed, which still read.
+    #[serde(default)]
+    pub verified: Option<u64>,
     /// Seed of the scene and ray set.
     pub seed: u64,
     /// Git commit (with `-dirty` when the tree had changes).

@@ -209,9 +209,9 @@ fn measure_structures(
                 prims_per_ray: prims.map(|c| c as f64 / n),
                 mem_bytes: Some(built.info.bytes),
                 sah_cost: built.info.sah_cost,
-                measured_cost: Some(
-                    SahConstants::SCORING.measured_cost(&counters, timed.len() as u64),
-                ),
+                // Only where both terms were counted: a missing count is not a zero.
+                measured_cost: (nodes.is_some() && prims.is_some())
+                    .then(|| SahConstants::SCORING.measured_cost(&counters, timed.len() as u64)),
                 error_metric: String::new(),
                 error: None,
                 mismatches: Some(measure::mismatches(
@@ -219,6 +219,7 @@ fn measure_structures(
                     &built.accel,
                     &rays[..reference.len()],
                 )),
+                verified: Some(reference.len() as u64),
                 seed,
                 commit: String::new(),
                 machine: String::new(),

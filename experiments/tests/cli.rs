@@ -29,6 +29,23 @@ fn bad_input(o: &Output) -> String {
     err
 }
 
+/// The rows of a CSV text, each a map from column name to cell (cells may hold commas).
+fn csv_rows(text: &str) -> Vec<std::collections::HashMap<String, String>> {
+    let mut reader = csv::Reader::from_reader(text.as_bytes());
+    let header = reader.headers().unwrap().clone();
+    reader
+        .records()
+        .map(|r| {
+            let r = r.unwrap();
+            header
+                .iter()
+                .map(String::from)
+                .zip(r.iter().map(String::from))
+                .collect()
+        })
+        .collect()
+}
+
 /// Writes `text` to `name` in `dir`.
 fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     let p = dir.join(name);
@@ -679,47 +696,68 @@ fn bench_writes_a_row_per_structure_and_run_json() {
     let out = stdout(&o);
     assert_eq!(o.status.code(), Some(0), "{out}{}", stderr(&o));
     let text = std::fs::read_to_string(&csv).unwrap();
-    let mut lines = text.lines();
-    assert_eq!(
-        lines.next(),
-        Some(
-            "experiment,scene,prims,accel,params,ray_kind,rays,threads,build_ms,\
-             trace_ms_median,trace_ms_min,trace_ms_max,mrays_per_s,nodes_per_ray,\
-             prims_per_ray,mem_bytes,sah_cost,mismatches,verified_rays,seed,commit"
-        )
-    );
-    assert_eq!(lines.count(), 5, "{text}");
-    // The params cell holds commas, so read it as CSV.
-    let records: Vec<csv::StringRecord> = csv::Reader::from_reader(text.as_bytes())
-        .records()
-        .map(Result::unwrap)
-        .collect();
-    let rows: Vec<Vec<&str>> = records.iter().map(|r| r.iter().collect()).collect();
+    // The one results schema: DESIGN.md's columns among its own.
+    let header = text.lines().next().unwrap();
+    for column in [
+        "experiment",
+        "scene",
+        "prims",
+        "accel",
+        "params",
+        "ray_kind",
+        "rays",
+        "threads",
+        "build_ms",
+        "trace_ms_median",
+        "trace_ms_min",
+        "trace_ms_max",
+        "mrays_per_s",
+        "nodes_per_ray",
+        "prims_per_ray",
+        "mem_bytes",
+        "sah_cost",
+        "mismatches",
+        "verified",
+        "seed",
+        "commit",
+        "machine",
+    ] {
+        assert!(header.split(',').any(|c| c == column), "{column}: {header}");
+    }
+    let rows = csv_rows(&text);
     assert_eq!(rows.len(), 5, "{text}");
-    let accels: Vec<&str> = rows.iter().map(|r| r[3]).collect();
+    let accels: Vec<&str> = rows.iter().map(|r| r["accel"].as_str()).collect();
     assert_eq!(accels, ["naive", "bvh", "bvh", "obvhs-cwbvh", "obvhs-bvh2"]);
     for r in &rows {
-        assert_eq!(r.len(), 21, "{r:?}");
+        assert_eq!(r["experiment"], "bench", "{r:?}");
+        assert_eq!(r["scene"], "builtin:soup?n=300&seed=2", "{r:?}");
+        assert_eq!(r["prims"], "300", "{r:?}");
         assert_eq!(
-            r[..3],
-            ["bench", "builtin:soup?n=300&seed=2", "300"],
+            [&r["ray_kind"], &r["rays"], &r["threads"]],
+            ["random", "200", "1"],
             "{r:?}"
         );
-        assert_eq!(r[5..8], ["random", "200", "1"], "{r:?}");
-        assert_eq!(r[17], "0", "no mismatches: {r:?}");
-        assert_eq!(r[18], "200", "every ray verified: {r:?}");
-        assert!(r[12].parse::<f64>().unwrap() > 0.0, "{r:?}");
+        assert_eq!(r["mismatches"], "0", "no mismatches: {r:?}");
+        assert_eq!(r["verified"], "200", "every ray verified: {r:?}");
+        assert_eq!(r["sample"], "", "every ray timed: {r:?}");
+        assert!(r["trace_ms_min"].parse::<f64>().unwrap() > 0.0, "{r:?}");
+        assert!(!r["machine"].is_empty(), "{r:?}");
     }
-    assert_eq!(rows[1][4], "builder=binned,bins=16,leaf=4,width=4");
+    assert_eq!(rows[1]["params"], "builder=binned,bins=16,leaf=4,width=4");
     assert!(
-        rows[1][13].parse::<f64>().unwrap() > 0.0,
+        rows[1]["nodes_per_ray"].parse::<f64>().unwrap() > 0.0,
         "bvh counts nodes"
     );
+    assert!(rows[1]["measured_cost"].parse::<f64>().unwrap() > 0.0);
     assert_eq!(
-        rows[4][13], "",
+        rows[4]["nodes_per_ray"], "",
         "obvhs-bvh2 cannot count nodes: empty, not 0"
     );
-    assert_eq!(rows[0][16], "", "naive has no SAH cost");
+    assert_eq!(rows[4]["measured_cost"], "", "nor its measured cost");
+    assert_eq!(rows[0]["sah_cost"], "", "naive has no SAH cost");
+    // And `raylab plot` redraws it.
+    let o = raylab(&["plot", csv.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let json = std::fs::read_to_string(dir.path().join("bench/soup.run.json")).unwrap();
     assert!(
         json.contains("\"cpu\"") && json.contains("\"command\""),
@@ -988,13 +1026,10 @@ fn embree_is_checked_by_primitive_ids_and_benched_without_counts() {
     ]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let text = std::fs::read_to_string(&csv).unwrap();
-    let rows: Vec<csv::StringRecord> = csv::Reader::from_reader(text.as_bytes())
-        .records()
-        .map(Result::unwrap)
-        .collect();
+    let rows = csv_rows(&text);
     assert_eq!(rows.len(), 1, "{text}");
-    assert_eq!(&rows[0][3], "embree");
-    assert_eq!(&rows[0][4], "quality=high,threads=1");
-    assert_eq!(&rows[0][13], "", "no node counts: empty, not 0");
-    assert_eq!(&rows[0][17], "0", "{text}");
+    assert_eq!(rows[0]["accel"], "embree");
+    assert_eq!(rows[0]["params"], "quality=high,threads=1");
+    assert_eq!(rows[0]["nodes_per_ray"], "", "no node counts: empty, not 0");
+    assert_eq!(rows[0]["mismatches"], "0", "{text}");
 }
