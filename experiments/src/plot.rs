@@ -493,27 +493,36 @@ pub fn charts_for(records: &[Record]) -> Vec<(String, Chart)> {
         }
         "ablation" => {
             let scenes: Vec<String> = group(records, |r| r.scene.clone()).into_keys().collect();
-            let series = group(records, |r| format!("{} {}", r.accel, r.variant))
-                .into_iter()
-                .map(|(name, rs)| {
-                    let v = scenes
-                        .iter()
-                        .map(|s| {
-                            rs.iter()
-                                .find(|r| &r.scene == s)
-                                .and_then(|r| r.trace_ms_median)
-                        })
-                        .collect();
-                    (name, v)
-                })
-                .collect();
+            let bars = |value: fn(&Record) -> Option<f64>| -> Vec<(String, Vec<Option<f64>>)> {
+                group(records, |r| format!("{} {}", r.accel, r.variant))
+                    .into_iter()
+                    .map(|(name, rs)| {
+                        let v = scenes
+                            .iter()
+                            .map(|s| rs.iter().find(|r| &r.scene == s).and_then(value))
+                            .collect();
+                        (name, v)
+                    })
+                    .collect()
+            };
+            let groups: Vec<String> = scenes.iter().map(|s| short_scene(s)).collect();
             out.push((
                 "ablation".into(),
                 Chart::Bars {
-                    title: "Render time with and without the skip rules (identical images)".into(),
+                    title: "Render time, each skip rule off alone and all off (identical images)"
+                        .into(),
                     y: "render time (ms)".into(),
-                    groups: scenes.iter().map(|s| short_scene(s)).collect(),
-                    series,
+                    groups: groups.clone(),
+                    series: bars(|r| r.trace_ms_median),
+                },
+            ));
+            out.push((
+                "ablation-rays".into(),
+                Chart::Bars {
+                    title: "Rays traced, each skip rule off alone and all off".into(),
+                    y: "rays traced".into(),
+                    groups,
+                    series: bars(|r| Some(r.rays as f64)),
                 },
             ));
         }

@@ -11,7 +11,8 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use raylab_accel::{AccelConfig, AnyAccel};
 use raylab_geom::offset::DEFAULT_FIXED_EPSILON;
 use raylab_render::{
-    HeatMap, HeatMetric, OriginOffset, Render, RenderOptions, encode_png, heat_map, render,
+    HeatMap, HeatMetric, OriginOffset, Render, RenderOptions, SkipRules, encode_png, heat_map,
+    render,
 };
 use raylab_scene::Scene;
 use std::io::{IsTerminal, Write};
@@ -45,6 +46,10 @@ pub struct RenderArgs {
     /// The skip rules (off only to measure what they save; the image is the same).
     #[arg(long, value_enum, default_value_t = Switch::On)]
     skips: Switch,
+    /// Turn off only these skip rules: a comma-separated list of zero-coefficient,
+    /// light-behind, early-exit, unfiltered.
+    #[arg(long, value_name = "RULES", conflicts_with = "skips")]
+    skips_off: Option<String>,
     /// Secondary-ray origin offset: `error-bounded` (Wächter & Binder 2019), `fixed`
     /// (1e-4), or `fixed:EPSILON`.
     #[arg(long, default_value = "error-bounded")]
@@ -120,6 +125,42 @@ fn parse_offset(text: &str) -> Result<OriginOffset> {
     }
 }
 
+/// The skip rules `--skips` and `--skips-off` leave on.
+fn skip_rules(args: &RenderArgs) -> Result<SkipRules> {
+    let Some(list) = &args.skips_off else {
+        return Ok(if args.skips.is_on() {
+            SkipRules::ALL
+        } else {
+            SkipRules::NONE
+        });
+    };
+    let mut rules = SkipRules::ALL;
+    for name in list.split(',').map(str::trim).filter(|n| !n.is_empty()) {
+        rules = rules.without(name).ok_or_else(|| {
+            anyhow::anyhow!(
+                "--skips-off: unknown rule '{name}' (valid: {})",
+                SkipRules::NAMES.join(", ")
+            )
+        })?;
+    }
+    Ok(rules)
+}
+
+/// The skip rules as the summary prints them: `on`, `off`, or the ones left off.
+fn skips_name(rules: SkipRules) -> String {
+    if rules == SkipRules::ALL {
+        return "on".into();
+    }
+    if rules == SkipRules::NONE {
+        return "off".into();
+    }
+    let off: Vec<_> = SkipRules::NAMES
+        .into_iter()
+        .filter(|n| rules.without(n) == Some(rules))
+        .collect();
+    format!("on but {}", off.join(", "))
+}
+
 /// The checked options of one run.
 fn options(args: &RenderArgs) -> Result<(RenderOptions, Option<(HeatMetric, PathBuf)>)> {
     let heat = match (args.heatmap, &args.heatmap_out) {
@@ -143,7 +184,7 @@ fn options(args: &RenderArgs) -> Result<(RenderOptions, Option<(HeatMetric, Path
         min_strength: args.min_strength,
         fresnel: args.fresnel.is_on(),
         offset: parse_offset(&args.offset)?,
-        skip_rules: args.skips.is_on(),
+        skips: skip_rules(args)?,
         threads: args.threads,
         counted: heat.is_some(),
     };
@@ -259,7 +300,7 @@ impl Summary<'_> {
             o.max_depth,
             o.min_strength,
             self.args.fresnel.name(),
-            self.args.skips.name(),
+            skips_name(o.skips),
         )?;
         let secs = r.elapsed.as_secs_f64();
         let mrays = if secs > 0.0 {

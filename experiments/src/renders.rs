@@ -7,7 +7,7 @@ use crate::record::Record;
 use crate::spec::{Experiment, Kind};
 use anyhow::{Context, Result, bail};
 use raylab_accel::AnyAccel;
-use raylab_render::{Image, Render, RenderOptions, render};
+use raylab_render::{Image, Render, RenderOptions, SkipRules, render};
 use raylab_scene::Scene;
 
 /// Depth limits and strength cut-offs swept for the time-against-error view.
@@ -116,27 +116,34 @@ pub fn measure(scene: &Scene, exp: &Experiment, threads: usize, seed: u64) -> Re
             }
             Kind::Ablation => {
                 let (on, t_on) = timed_render(scene, &built.accel, &base, exp.repeats)?;
-                let off_opts = RenderOptions {
-                    skip_rules: false,
-                    ..base
-                };
-                let (off, t_off) = timed_render(scene, &built.accel, &off_opts, exp.repeats)?;
-                if !on.image.bit_identical(&off.image) {
-                    bail!(
-                        "{}: the skip rules changed the image with {}",
-                        scene.name,
-                        config.label()
-                    );
-                }
                 let identical = Some(0);
                 rows.push(Record {
                     mismatches: identical,
                     ..row("skips on".into(), &on, t_on, "", None)
                 });
-                rows.push(Record {
-                    mismatches: identical,
-                    ..row("skips off".into(), &off, t_off, "", None)
-                });
+                // Each rule off alone, then all of them: every image must be the same.
+                let ablated = SkipRules::NAMES
+                    .into_iter()
+                    .map(|name| {
+                        let rules = SkipRules::ALL.without(name).expect("a known rule");
+                        (format!("no {name}"), rules)
+                    })
+                    .chain([("skips off".to_owned(), SkipRules::NONE)]);
+                for (variant, skips) in ablated {
+                    let o = RenderOptions { skips, ..base };
+                    let (r, t) = timed_render(scene, &built.accel, &o, exp.repeats)?;
+                    if !on.image.bit_identical(&r.image) {
+                        bail!(
+                            "{}: turning off the skip rules ({variant}) changed the image with {}",
+                            scene.name,
+                            config.label()
+                        );
+                    }
+                    rows.push(Record {
+                        mismatches: identical,
+                        ..row(variant, &r, t, "", None)
+                    });
+                }
             }
             _ => bail!("{} is not a render experiment", exp.kind.name()),
         }
@@ -175,13 +182,25 @@ mod tests {
             threads: vec![1],
         };
         let rows = measure(&scene, &exp, 1, 1).unwrap();
-        assert_eq!(rows.len(), 2);
-        assert!(
-            rows[0].rays < rows[1].rays,
-            "skips save rays: {} vs {}",
-            rows[0].rays,
-            rows[1].rays
+        let variants: Vec<&str> = rows.iter().map(|r| r.variant.as_str()).collect();
+        assert_eq!(
+            variants,
+            [
+                "skips on",
+                "no zero-coefficient",
+                "no light-behind",
+                "no early-exit",
+                "no unfiltered",
+                "skips off"
+            ]
         );
-        assert_eq!(rows[0].mismatches, Some(0));
+        assert!(rows.iter().all(|r| r.mismatches == Some(0)));
+        let rays = |v: &str| rows.iter().find(|r| r.variant == v).unwrap().rays;
+        // The spheres scene has zero coefficients and lights behind surfaces, so those
+        // two rules each save rays alone; the shadow rules save work, not rays.
+        assert!(rays("no zero-coefficient") > rays("skips on"));
+        assert!(rays("no light-behind") > rays("skips on"));
+        assert_eq!(rays("no early-exit"), rays("skips on"));
+        assert!(rays("skips off") > rays("no zero-coefficient").max(rays("no light-behind")));
     }
 }

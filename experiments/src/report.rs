@@ -41,7 +41,7 @@ fn caption(kind: Kind) -> &'static str {
             "Render time against image error (RMSE and PSNR of 8-bit sRGB against a depth-16, uncut reference) over max depth and strength cut-off."
         }
         Kind::Ablation => {
-            "Render time with the skip rules on and off; the images were asserted bit-identical."
+            "Render time and rays traced with every skip rule on, each one off alone, and all off; every image was asserted bit-identical to the one with all on."
         }
     }
 }

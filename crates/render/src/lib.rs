@@ -22,7 +22,7 @@ pub mod trace;
 
 pub use heatmap::{HeatMap, HeatMetric, heat_map};
 pub use image::{Image, encode_png};
-pub use options::{OriginOffset, RenderError, RenderOptions};
+pub use options::{OriginOffset, RenderError, RenderOptions, SkipRules};
 pub use stats::RenderStats;
 pub use tiles::{Render, render};
 pub use trace::{TraceContext, Tracer};

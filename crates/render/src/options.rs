@@ -12,6 +12,60 @@ pub enum OriginOffset {
     Fixed(f32),
 }
 
+/// The skip rules, each of which saves work without changing a pixel; each can be
+/// turned off alone so an ablation can show what each one saves.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SkipRules {
+    /// No reflection or refraction ray for a zero coefficient.
+    pub zero_coefficient: bool,
+    /// No shadow ray towards a light behind the surface (n·l ≤ 0), nor any lighting
+    /// work in a scene without lights.
+    pub light_behind: bool,
+    /// A shadow ray stops at the first opaque blocker, or once the transmittance of the
+    /// transparent ones has fallen below the cut-off, instead of visiting every hit.
+    pub early_exit: bool,
+    /// In a scene with nothing transparent, shadow rays are any-hit queries with no
+    /// transparency filtering.
+    pub unfiltered: bool,
+}
+
+impl SkipRules {
+    /// Every rule on: the default.
+    pub const ALL: Self = Self {
+        zero_coefficient: true,
+        light_behind: true,
+        early_exit: true,
+        unfiltered: true,
+    };
+    /// Every rule off.
+    pub const NONE: Self = Self {
+        zero_coefficient: false,
+        light_behind: false,
+        early_exit: false,
+        unfiltered: false,
+    };
+    /// The rules' names, as `--skips-off` and the ablation spell them.
+    pub const NAMES: [&'static str; 4] = [
+        "zero-coefficient",
+        "light-behind",
+        "early-exit",
+        "unfiltered",
+    ];
+
+    /// These rules with the one called `name` turned off, or `None` for an unknown name.
+    pub fn without(self, name: &str) -> Option<Self> {
+        let mut out = self;
+        match name {
+            "zero-coefficient" => out.zero_coefficient = false,
+            "light-behind" => out.light_behind = false,
+            "early-exit" => out.early_exit = false,
+            "unfiltered" => out.unfiltered = false,
+            _ => return None,
+        }
+        Some(out)
+    }
+}
+
 /// The parameters of one render.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RenderOptions {
@@ -29,10 +83,9 @@ pub struct RenderOptions {
     pub fresnel: bool,
     /// How secondary-ray origins leave their surface.
     pub offset: OriginOffset,
-    /// Apply the skip rules (no ray for a zero coefficient, shadow rays stop at the first
-    /// opaque blocker, any-hit when nothing is transparent, no shadow ray to a light
-    /// behind the surface); off only for the ablation that shows they change nothing.
-    pub skip_rules: bool,
+    /// Which skip rules apply (all by default); fewer only for the ablation that shows
+    /// they change nothing.
+    pub skips: SkipRules,
     /// Worker threads; 0 lets rayon choose (all cores, or `RAYON_NUM_THREADS`).
     pub threads: usize,
     /// Count the accelerator's work per pixel (for heat maps); off renders uncounted.
@@ -66,7 +119,7 @@ impl RenderOptions {
             min_strength: Self::DEFAULT_MIN_STRENGTH,
             fresnel: false,
             offset: OriginOffset::ErrorBounded,
-            skip_rules: true,
+            skips: SkipRules::ALL,
             threads: 0,
             counted: false,
         }

@@ -21,7 +21,7 @@ impl<A: Accelerator> Tracer<'_, A> {
         ctx: &mut TraceContext<S>,
     ) -> Vec3 {
         let mut colour = m.color * m.ambient + m.incandescence;
-        let skip = self.options.skip_rules;
+        let skip = self.options.skips.light_behind;
         if self.scene.lights.is_empty() {
             if skip {
                 ctx.stats.skipped_no_lights += 1;

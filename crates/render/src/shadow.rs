@@ -46,7 +46,7 @@ impl<A: Accelerator> Tracer<'_, A> {
             return if blocked { 0.0 } else { 1.0 };
         }
 
-        let skip = self.options.skip_rules;
+        let skip = self.options.skips.early_exit;
         let materials = &self.scene.materials;
         crossings.clear();
         let mut opaque = false;

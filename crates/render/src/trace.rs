@@ -61,7 +61,7 @@ impl<'a, A: Accelerator> Tracer<'a, A> {
             scene,
             accel,
             options,
-            filter_shadows: scene.has_transparency() || !options.skip_rules,
+            filter_shadows: scene.has_transparency() || !options.skips.unfiltered,
         })
     }
 
@@ -137,7 +137,7 @@ impl<'a, A: Accelerator> Tracer<'a, A> {
         strength: f32,
         stats: &mut RenderStats,
     ) -> Option<f32> {
-        if weight == 0.0 && self.options.skip_rules {
+        if weight == 0.0 && self.options.skips.zero_coefficient {
             stats.skipped_zero_coefficient += 1;
             return None;
         }

@@ -6,7 +6,7 @@ use crate::common::{Builder, clear, emitter, lambert, trace_one};
 use glam::Vec3;
 use raylab_geom::Ray;
 use raylab_render::optics::schlick;
-use raylab_render::{OriginOffset, RenderOptions, RenderStats};
+use raylab_render::{OriginOffset, RenderOptions, RenderStats, SkipRules};
 use raylab_scene::Scene;
 
 /// Traces `ray` with the skip rules on and off, checks both give the same bits, and
@@ -14,7 +14,7 @@ use raylab_scene::Scene;
 fn trace(scene: &Scene, options: RenderOptions, ray: Ray) -> (Vec3, RenderStats) {
     let (on, stats) = trace_one(scene, &options, &ray);
     let off_options = RenderOptions {
-        skip_rules: false,
+        skips: SkipRules::NONE,
         ..options
     };
     let (off, _) = trace_one(scene, &off_options, &ray);

@@ -2,7 +2,7 @@
 //! and the skip rules saving rays without changing a pixel.
 
 use crate::common::{builtin, render_all, render_naive};
-use raylab_render::{HeatMetric, RenderOptions, RenderStats, encode_png, heat_map};
+use raylab_render::{HeatMetric, RenderOptions, RenderStats, SkipRules, encode_png, heat_map};
 
 /// The built-in scenes the invariants are checked on, at sizes that keep the naive
 /// structure quick.
@@ -84,7 +84,7 @@ fn skip_rules_change_no_pixel_and_save_rays_and_work() {
             ..RenderOptions::new(w, h)
         };
         let off = RenderOptions {
-            skip_rules: false,
+            skips: SkipRules::NONE,
             ..on
         };
         let a = render_naive(&scene, &on);
@@ -121,6 +121,42 @@ fn skip_rules_change_no_pixel_and_save_rays_and_work() {
 }
 
 #[test]
+fn each_skip_rule_alone_changes_no_pixel_and_only_its_own_count() {
+    for (name, w, h) in SCENES {
+        let scene = builtin(name);
+        let on = RenderOptions {
+            counted: true,
+            ..RenderOptions::new(w, h)
+        };
+        let a = render_naive(&scene, &on);
+        for rule in SkipRules::NAMES {
+            let skips = SkipRules::ALL.without(rule).unwrap();
+            let b = render_naive(&scene, &RenderOptions { skips, ..on });
+            assert!(
+                a.image.bit_identical(&b.image),
+                "{name}: turning off {rule} changed the image"
+            );
+            let (sa, sb) = (&a.stats, &b.stats);
+            // The rule's own saving is gone, and it costs rays or work instead.
+            let (saved, more) = match rule {
+                "zero-coefficient" => (
+                    sb.skipped_zero_coefficient,
+                    sb.reflection + sb.refraction > sa.reflection + sa.refraction,
+                ),
+                "light-behind" => (sb.skipped_light_behind, sb.shadow > sa.shadow),
+                "early-exit" => (
+                    sb.shadow_opaque_stops,
+                    sb.work.prims_tested >= sa.work.prims_tested,
+                ),
+                _ => (sb.shadow_unfiltered, sb.shadow == sa.shadow),
+            };
+            assert_eq!(saved, 0, "{name}: {rule} still applied: {sb:?}");
+            assert!(more, "{name}: {rule} off saved nothing: {sa:?} vs {sb:?}");
+        }
+    }
+}
+
+#[test]
 fn no_lights_means_no_shadow_rays() {
     let mut scene = builtin("builtin:spheres");
     scene.lights.clear();
@@ -129,7 +165,7 @@ fn no_lights_means_no_shadow_rays() {
     let b = render_naive(
         &scene,
         &RenderOptions {
-            skip_rules: false,
+            skips: SkipRules::NONE,
             ..options
         },
     );
