@@ -640,6 +640,8 @@ fn render_bad_input_is_one_line_exit_2_and_leaves_no_file() {
         (&["--heatmap", "nodes"], "--heatmap-out"),
         (&["--heatmap-out", "h.png"], "--heatmap nodes|prims"),
         (&["--scene", "builtin:nope"], "'nope'"),
+        (&["--skips-off", "early-exit,nope"], "unknown rule 'nope'"),
+        (&["--skips", "off", "--skips-off", "unfiltered"], "--skips"),
     ];
     for (extra, want) in cases {
         let dir = tempfile::tempdir().unwrap();
