@@ -52,6 +52,16 @@
 //!   CWBVH depth below 32: the workspace builds obvhs without debug assertions, so tests
 //!   exercise what benchmarks measure.
 //!
+//! - **PLOC builds a chain over coincident boxes**: its nearest-neighbour search keeps
+//!   the last of equal costs, so among many bit-identical boxes (100k copies of one
+//!   triangle) few neighbours are mutual, merges go one at a time, and the tree is a
+//!   chain: the build is quadratic (11 s for 20k copies, minutes for 100k) and the
+//!   CWBVH conversion, which recurses per level, overflows the stack. The adapter builds
+//!   over one box per set of primitives with bit-identical bounds (`Groups`) and tests
+//!   every member of a set where obvhs names it; without repeated bounds, the usual case,
+//!   obvhs gets exactly one box per primitive and nothing is remapped. Bounds that are
+//!   close but not identical still meet the quadratic build.
+//!
 //! No ray kind is known that the adapter cannot match; the conformance suite and the
 //! property tests run both variants against naive. One input cannot be built at all:
 //! obvhs 0.4's BVH2-to-CWBVH conversion panics (index out of bounds in
@@ -82,6 +92,7 @@ use ::obvhs::{BvhBuildParams, traverse};
 use glam::{UVec2, Vec3A, uvec2};
 use raylab_geom::{Aabb, Hit, Ray, Vec3};
 use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
 use std::ops::ControlFlow;
 use std::time::Duration;
 
@@ -320,21 +331,116 @@ impl Handed {
     }
 }
 
-/// What both variants share: the primitives, the frame, and the answer for rays that
-/// obvhs cannot be trusted with.
+/// Primitives whose bounds are bit-identical, one set per box handed to obvhs (see the
+/// module doc): set `g` holds `ids[offsets[g]..offsets[g + 1]]`, ascending. obvhs's
+/// primitive indices are set indices wherever this exists. Sets are formed on our exact
+/// bounds, not on the padded boxes, which also coincide for distinct primitives much
+/// smaller than the padding.
+#[derive(Clone, Debug)]
+struct Groups {
+    offsets: Vec<u32>,
+    ids: Vec<u32>,
+}
+
+impl Groups {
+    /// The sets of `prims` by bounds and obvhs's box for each (from `boxes`, one per
+    /// primitive), or `None` when no two primitives have identical bounds.
+    fn of(prims: &PrimitiveSet, boxes: &[OAabb]) -> Option<(Self, Vec<OAabb>)> {
+        let key = |id: u32| {
+            let b = prims.prim_bounds(id);
+            [b.min, b.max].map(|v| v.to_array().map(|x| (x + 0.0).to_bits()))
+        };
+        let mut first: HashMap<[[u32; 3]; 2], u32> = HashMap::with_capacity(boxes.len());
+        let set_of: Vec<u32> = (0..boxes.len() as u32)
+            .map(|id| {
+                let next = first.len() as u32;
+                *first.entry(key(id)).or_insert(next)
+            })
+            .collect();
+        if first.len() == boxes.len() {
+            return None;
+        }
+        let sets = first.len();
+        let mut offsets = vec![0u32; sets + 1];
+        for &g in &set_of {
+            offsets[g as usize + 1] += 1;
+        }
+        for g in 0..sets {
+            offsets[g + 1] += offsets[g];
+        }
+        let mut fill = offsets.clone();
+        let mut ids = vec![0u32; boxes.len()];
+        let mut unique = vec![OAabb::empty(); sets];
+        // Ids in ascending order, so each set's members stay ascending.
+        for (id, &g) in set_of.iter().enumerate() {
+            let slot = &mut fill[g as usize];
+            ids[*slot as usize] = id as u32;
+            *slot += 1;
+            unique[g as usize] = boxes[id];
+        }
+        Some((Self { offsets, ids }, unique))
+    }
+
+    fn members(&self, g: u32) -> &[u32] {
+        &self.ids[self.offsets[g as usize] as usize..self.offsets[g as usize + 1] as usize]
+    }
+
+    fn bytes(&self) -> usize {
+        (self.offsets.len() + self.ids.len()) * 4
+    }
+}
+
+/// What both variants share: the primitives, the frame, the sets of coincident boxes,
+/// and the answer for rays that obvhs cannot be trusted with.
 #[derive(Clone, Debug)]
 struct Common<'p> {
     prims: &'p PrimitiveSet,
     frame: Frame,
+    groups: Option<Groups>,
 }
 
 impl<'p> Common<'p> {
+    /// The shared part and the boxes obvhs builds over.
     fn new(prims: &'p PrimitiveSet) -> (Self, Vec<OAabb>) {
         let frame = Frame::new(prims.bounds());
-        let boxes = (0..prims.len() as u32)
+        let boxes: Vec<OAabb> = (0..prims.len() as u32)
             .map(|id| frame.box_of(prims.prim_bounds(id)))
             .collect();
-        (Self { prims, frame }, boxes)
+        let (groups, boxes) = match Groups::of(prims, &boxes) {
+            Some((groups, unique)) => (Some(groups), unique),
+            None => (None, boxes),
+        };
+        (
+            Self {
+                prims,
+                frame,
+                groups,
+            },
+            boxes,
+        )
+    }
+
+    /// Calls `f` with every primitive behind obvhs's primitive index `index`, until `f`
+    /// breaks.
+    #[inline(always)]
+    fn each_prim(&self, index: u32, mut f: impl FnMut(u32) -> ControlFlow<()>) -> ControlFlow<()> {
+        match &self.groups {
+            None => f(index),
+            Some(groups) => groups.members(index).iter().try_for_each(|&id| f(id)),
+        }
+    }
+
+    /// Primitives behind obvhs's primitive indices `indices`.
+    fn prim_count(&self, indices: impl Iterator<Item = u32>) -> usize {
+        match &self.groups {
+            None => indices.count(),
+            Some(groups) => indices.map(|g| groups.members(g).len()).sum(),
+        }
+    }
+
+    /// Memory of the sets, in bytes.
+    fn groups_bytes(&self) -> usize {
+        self.groups.as_ref().map_or(0, Groups::bytes)
     }
 
     /// Every primitive, for the rays beyond [`FAR_LIMIT`].
@@ -352,9 +458,16 @@ impl<'p> Common<'p> {
         crate::naive::each_exhaustive(self.prims, pr, stats, f)
     }
 
-    /// The exact bounds of primitives `ids`.
-    fn bounds_of(&self, ids: impl Iterator<Item = u32>) -> Aabb {
-        ids.fold(Aabb::EMPTY, |b, id| b.union(self.prims.prim_bounds(id)))
+    /// The exact bounds of the primitives behind obvhs's primitive indices `indices`.
+    fn bounds_of(&self, indices: impl Iterator<Item = u32>) -> Aabb {
+        let mut b = Aabb::EMPTY;
+        for index in indices {
+            let _ = self.each_prim(index, |id| {
+                b = b.union(self.prims.prim_bounds(id));
+                ControlFlow::Continue(())
+            });
+        }
+        b
     }
 }
 
@@ -478,6 +591,11 @@ impl<'p> ObvhsCwbvh<'p> {
         let Some(bvh) = &self.bvh else {
             return ControlFlow::Continue(());
         };
+        let common = &self.common;
+        let mut prim = prim;
+        let prim = |index: u32, handed: &mut Handed, stats: &mut S| {
+            common.each_prim(index, |id| prim(id, handed, stats))
+        };
         let need = self.levels + 1;
         if need <= CWBVH_ARRAY_STACK {
             cw_traverse(bvh, StackStack::<UVec2, 32>::default(), handed, stats, prim)
@@ -598,11 +716,14 @@ impl Accelerator for ObvhsCwbvh<'_> {
         BuildInfo {
             nodes: bvh.nodes.len() as u64,
             leaves,
-            prim_refs: bvh.primitive_indices.len() as u64,
+            prim_refs: self
+                .common
+                .prim_count(bvh.primitive_indices.iter().copied()) as u64,
             max_depth: self.levels,
             bytes: (std::mem::size_of::<Self>()
                 + bvh.nodes.len() * std::mem::size_of::<CwBvhNode>()
-                + bvh.primitive_indices.len() * 4) as u64,
+                + bvh.primitive_indices.len() * 4
+                + self.common.groups_bytes()) as u64,
             build_time: Duration::ZERO,
             sah_cost: Some(sah),
         }
@@ -636,11 +757,11 @@ fn cw_sah(bvh: &CwBvh, common: &Common<'_>) -> (f64, u64) {
             }
             if node.is_leaf(ch) {
                 let (start, count) = node.child_primitives(ch);
-                let lb = common
-                    .bounds_of((start..start + count).map(|s| bvh.primitive_indices[s as usize]));
+                let slots = || (start..start + count).map(|s| bvh.primitive_indices[s as usize]);
+                let lb = common.bounds_of(slots());
                 terms.push(SahNode::Leaf {
                     area: lb.surface_area() as f64,
-                    prims: count as usize,
+                    prims: common.prim_count(slots()),
                 });
                 leaves += 1;
                 b = b.union(lb);
@@ -728,12 +849,16 @@ impl<'p> ObvhsBvh2<'p> {
         let Some(bvh) = &self.bvh else {
             return ControlFlow::Continue(());
         };
+        let common = &self.common;
         let mut flow = ControlFlow::Continue(());
         let mut leaf = |node: &Bvh2Node, ray: &mut ORay, _: &mut RayHit| -> bool {
             stats.leaf_visited();
             for slot in node.first_index..node.first_index + node.prim_count {
-                let id = bvh.primitive_indices[slot as usize];
-                if prim(id, ray, stats).is_break() {
+                let index = bvh.primitive_indices[slot as usize];
+                if common
+                    .each_prim(index, |id| prim(id, ray, stats))
+                    .is_break()
+                {
                     flow = ControlFlow::Break(());
                     return false;
                 }
@@ -830,12 +955,15 @@ impl Accelerator for ObvhsBvh2<'_> {
         BuildInfo {
             nodes: nodes - leaves,
             leaves,
-            prim_refs: bvh.primitive_indices.len() as u64,
+            prim_refs: self
+                .common
+                .prim_count(bvh.primitive_indices.iter().copied()) as u64,
             max_depth: self.depth,
             bytes: (std::mem::size_of::<Self>()
                 + bvh.nodes.len() * std::mem::size_of::<Bvh2Node>()
                 + (bvh.primitive_indices.len() + bvh.parents.len() + bvh.primitives_to_nodes.len())
-                    * 4) as u64,
+                    * 4
+                + self.common.groups_bytes()) as u64,
             build_time: Duration::ZERO,
             sah_cost: Some(sah),
         }
@@ -870,13 +998,14 @@ fn bvh2_sah(bvh: &Bvh2, common: &Common<'_>) -> (f64, u64) {
         let node = &bvh.nodes[i as usize];
         let b = if node.is_leaf() {
             leaves += 1;
-            let b = common.bounds_of(
+            let slots = || {
                 (node.first_index..node.first_index + node.prim_count)
-                    .map(|s| bvh.primitive_indices[s as usize]),
-            );
+                    .map(|s| bvh.primitive_indices[s as usize])
+            };
+            let b = common.bounds_of(slots());
             terms.push(SahNode::Leaf {
                 area: b.surface_area() as f64,
-                prims: node.prim_count as usize,
+                prims: common.prim_count(slots()),
             });
             b
         } else {
@@ -921,6 +1050,24 @@ mod tests {
                 assert_eq!(b2.info().prim_refs, prims.len() as u64, "{name} {config:?}");
             }
         }
+    }
+
+    #[test]
+    fn coincident_boxes_are_handed_to_obvhs_once() {
+        // 50k copies: a chain and a stack overflow in obvhs's CWBVH conversion if each
+        // were its own box.
+        let tri = Triangle::new(Vec3::ZERO, Vec3::X, Vec3::Y);
+        let mut tris = vec![tri; 50_000];
+        tris.push(Triangle::new(Vec3::Z, Vec3::Z + Vec3::X, Vec3::Z + Vec3::Y));
+        let prims = PrimitiveSet::new(tris, vec![]).unwrap();
+        let rays = rays_for(&prims, 40, 6);
+        let cw = ObvhsCwbvh::build(&prims, ObvhsConfig::default());
+        assert_eq!(cw.tree().unwrap().primitive_indices.len(), 2);
+        assert_eq!(cw.info().prim_refs, prims.len() as u64);
+        assert_matches_naive("cwbvh copies", &cw, &rays);
+        let b2 = ObvhsBvh2::build(&prims, ObvhsConfig::default());
+        assert_eq!(b2.info().prim_refs, prims.len() as u64);
+        assert_matches_naive("bvh2 copies", &b2, &rays);
     }
 
     #[test]

@@ -1,6 +1,6 @@
 //! Building the grid: the resolution, the cell boundaries, and the cell lists.
 
-use super::{Grid, MAX_CELLS};
+use super::{Grid, MAX_CELLS, MAX_REFS_PER_PRIM};
 use crate::prims::{PrimRef, PrimitiveSet};
 use crate::spatial::Tolerance;
 use raylab_geom::{Aabb, Vec3};
@@ -65,23 +65,32 @@ pub(super) fn build(prims: &PrimitiveSet, lambda: f32, mailbox: bool) -> Grid<'_
             mailbox,
         };
     }
-    let res = resolution(&prims.bounds(), prims.len(), lambda);
     let bounds = tol.pad(&prims.bounds());
-    let planes = [0, 1, 2].map(|a| boundaries(bounds.min[a], bounds.max[a], res[a]));
+    let limit = MAX_REFS_PER_PRIM.saturating_mul(prims.len());
+    let mut res = resolution(&prims.bounds(), prims.len(), lambda);
+    // (cell, id) pairs in id order, then a counting sort: each cell's ids stay ascending.
+    // Too many pairs: halve the resolution and start again; one cell holds each
+    // primitive once, so this ends.
+    let (planes, pairs) = loop {
+        let planes = [0, 1, 2].map(|a| boundaries(bounds.min[a], bounds.max[a], res[a]));
+        let layout = CellLayout {
+            planes: &planes,
+            res,
+            margin: tol.margin,
+            bounds,
+        };
+        let mut pairs: Vec<(u32, u32)> = Vec::with_capacity(prims.len());
+        let fits = (0..prims.len() as u32).all(|id| {
+            layout.cells_of(prims, id, |cell| pairs.push((cell, id)));
+            pairs.len() <= limit
+        });
+        if fits || res == [1; 3] {
+            break (planes, pairs);
+        }
+        res = res.map(|r| r.div_ceil(2));
+    };
     let inv_cell = Vec3::from_array([0, 1, 2].map(|a| res[a] as f32 / bounds.extent()[a]));
     let cells = res.iter().map(|&r| r as usize).product::<usize>();
-
-    let layout = CellLayout {
-        planes: &planes,
-        res,
-        margin: tol.margin,
-        bounds,
-    };
-    // (cell, id) pairs in id order, then a counting sort: each cell's ids stay ascending.
-    let mut pairs: Vec<(u32, u32)> = Vec::with_capacity(prims.len());
-    for id in 0..prims.len() as u32 {
-        layout.cells_of(prims, id, |cell| pairs.push((cell, id)));
-    }
     let mut offsets = vec![0u32; cells + 1];
     for &(c, _) in &pairs {
         offsets[c as usize + 1] += 1;

@@ -38,6 +38,14 @@ pub const DEFAULT_MAILBOX: bool = true;
 /// array at 64 MiB.
 pub const MAX_CELLS: usize = 1 << 24;
 
+/// The most primitive references a grid stores per primitive; a finer grid that needs
+/// more is halved on each axis until it fits. Cells far smaller than the primitives
+/// (100k copies of one triangle across the scene) put each primitive in thousands of
+/// cells, 5 GB of references; this keeps build memory within a fixed number of bytes
+/// per primitive (the stress suite's `build-memory` rows check it). No built-in scene
+/// at its defaults comes near it.
+pub const MAX_REFS_PER_PRIM: usize = 64;
+
 /// Reads `grid:lambda=…,mailbox=on|off` into a config; λ must be finite and > 0.
 pub(crate) fn config(params: &mut Params) -> Result<AccelConfig, ParamError> {
     Ok(AccelConfig::Grid {

@@ -106,6 +106,26 @@ fn clipping_keeps_a_big_triangle_out_of_cells_it_misses() {
 }
 
 #[test]
+fn copies_of_a_scene_wide_triangle_are_kept_within_the_reference_budget() {
+    // Each copy crosses about 2600 of the density rule's 54³ cells: 50 million references
+    // unless the grid is coarsened.
+    let tri = Triangle::new(
+        Vec3::new(-1.0, -1.0, 0.5),
+        Vec3::new(1.0, -0.5, 0.0),
+        Vec3::new(0.0, 1.0, -0.5),
+    );
+    let prims = PrimitiveSet::new(vec![tri; 20_000], vec![]).unwrap();
+    let g = Grid::build(&prims, 2.0, true);
+    assert!(
+        g.ids.len() <= MAX_REFS_PER_PRIM * prims.len(),
+        "{}",
+        g.ids.len()
+    );
+    assert!(g.resolution() != resolution(&prims.bounds(), prims.len(), 2.0));
+    assert_matches_naive(&g, &prims, &tricky_rays(&prims, &prims.bounds(), 50, 8));
+}
+
+#[test]
 fn matches_naive_on_tricky_rays_with_mailbox_on_and_off() {
     let prims = soup(400, 0.15, 10, 6);
     let rays = tricky_rays(&prims, &prims.bounds(), 1500, 7);
