@@ -109,6 +109,10 @@ fn one_line(e: &clap::Error) -> String {
 }
 
 fn main() -> ExitCode {
+    // A process `raylab stress` started to measure one build's memory does only that.
+    if raylab_tests::stress::answer_build_probe() {
+        return ExitCode::SUCCESS;
+    }
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         // --help and --version print to stdout and succeed; a bare `raylab` prints the

@@ -3,8 +3,11 @@
 //! structure and both triangle kernels, as a table and optionally a CSV.
 //!
 //! The CSV has its own schema, one row per case × structure × kernel:
-//! `case,structure,kernel,rays,failures,worst_error,required_zero,commit`; `worst_error`
-//! is empty where the case has no error measure.
+//! `case,structure,kernel,rays,failures,worst_error,build_bytes,required_zero,skipped,note,commit`.
+//! `worst_error` is empty where the case has no error measure; `build_bytes` is the peak
+//! build memory in bytes on `build-memory` rows and empty elsewhere; `skipped` is true
+//! where the case's input is absent (the bunny not fetched), and `note` says why, or
+//! that naive traced fewer rays, or which bound was checked.
 
 use crate::output::{AtomicFile, STDOUT, create_parent_dirs};
 use anyhow::{Context, Result};
@@ -39,7 +42,9 @@ pub fn run(args: &StressArgs) -> Result<u64> {
     } else {
         Budget::Full
     };
-    let rows = stress::all(budget);
+    // Each measured build runs in a fresh `raylab`, which main() hands to
+    // `answer_build_probe` before parsing arguments.
+    let rows = stress::all(budget, &stress::ProbeCommand::default());
     if let (Some(file), Some(path)) = (csv_out, &args.csv) {
         let csv = csv_bytes(&rows, &crate::provenance::git_commit())
             .with_context(|| format!("cannot write '{}'", path.display()))?;
@@ -50,6 +55,10 @@ pub fn run(args: &StressArgs) -> Result<u64> {
     write_table(&mut out, &rows).context(STDOUT)?;
     if let Some(path) = &args.csv {
         writeln!(out, "wrote {} ({} rows)", path.display(), rows.len()).context(STDOUT)?;
+    }
+    let skipped = rows.iter().filter(|r| r.skipped).count();
+    if skipped > 0 {
+        writeln!(out, "skipped: {skipped} rows (their notes say why)").context(STDOUT)?;
     }
     if failed == 0 {
         writeln!(out, "required-zero failures: 0")
@@ -67,8 +76,16 @@ fn error_cell(row: &Row) -> String {
         .unwrap_or_default()
 }
 
+/// The peak build memory as a cell, in MiB: empty where the row has none.
+fn memory_cell(row: &Row) -> String {
+    row.build_bytes
+        .map(|b| format!("{:.1}", b as f64 / (1u64 << 20) as f64))
+        .unwrap_or_default()
+}
+
 /// One aligned line per row; a required-zero row that failed is marked `FAIL`, a
-/// reported row with failures `(reported)`.
+/// reported row with failures `(reported)`, a row that could not run `skipped`; the
+/// note follows the status.
 fn write_table(out: &mut impl Write, rows: &[Row]) -> std::io::Result<()> {
     let case_w = rows.iter().map(|r| r.case.len()).max().unwrap_or(4).max(4);
     let acc_w = rows
@@ -79,25 +96,28 @@ fn write_table(out: &mut impl Write, rows: &[Row]) -> std::io::Result<()> {
         .max(9);
     writeln!(
         out,
-        "{:case_w$}  {:acc_w$}  {:15}  {:>8}  {:>8}  {:>10}  status",
-        "case", "structure", "kernel", "rays", "failures", "worst_err"
+        "{:case_w$}  {:acc_w$}  {:15}  {:>8}  {:>8}  {:>10}  {:>9}  status",
+        "case", "structure", "kernel", "rays", "failures", "worst_err", "build_MiB"
     )?;
     for r in rows {
-        let status = match (r.failures, r.required_zero) {
-            (0, _) => "ok",
-            (_, true) => "FAIL",
-            (_, false) => "(reported)",
+        let status = match (r.skipped, r.failures, r.required_zero) {
+            (true, _, _) => "skipped",
+            (_, 0, _) => "ok",
+            (_, _, true) => "FAIL",
+            (_, _, false) => "(reported)",
         };
-        writeln!(
-            out,
-            "{:case_w$}  {:acc_w$}  {:15}  {:>8}  {:>8}  {:>10}  {status}",
+        let line = format!(
+            "{:case_w$}  {:acc_w$}  {:15}  {:>8}  {:>8}  {:>10}  {:>9}  {status}  {}",
             r.case,
             r.structure,
             stress::kernel_name(r.kernel),
             r.rays,
             r.failures,
             error_cell(r),
-        )?;
+            memory_cell(r),
+            r.note,
+        );
+        writeln!(out, "{}", line.trim_end())?;
     }
     Ok(())
 }
@@ -112,7 +132,10 @@ fn csv_bytes(rows: &[Row], commit: &str) -> Result<Vec<u8>> {
         "rays",
         "failures",
         "worst_error",
+        "build_bytes",
         "required_zero",
+        "skipped",
+        "note",
         "commit",
     ])?;
     for r in rows {
@@ -123,7 +146,10 @@ fn csv_bytes(rows: &[Row], commit: &str) -> Result<Vec<u8>> {
             r.rays.to_string(),
             r.failures.to_string(),
             r.worst_error.map(|e| e.to_string()).unwrap_or_default(),
+            r.build_bytes.map(|b| b.to_string()).unwrap_or_default(),
             r.required_zero.to_string(),
+            r.skipped.to_string(),
+            r.note.clone(),
             commit.into(),
         ])?;
     }
@@ -143,46 +169,79 @@ mod tests {
             rays: 10,
             failures,
             worst_error,
+            build_bytes: None,
             required_zero,
+            skipped: false,
+            note: String::new(),
         }
     }
 
     #[test]
     fn table_marks_required_and_reported_failures() {
         let mut out = Vec::new();
+        let skipped = Row {
+            rays: 0,
+            skipped: true,
+            note: "skipped: absent".into(),
+            ..row(0, true, None)
+        };
+        let memory = Row {
+            build_bytes: Some(3 << 19),
+            ..row(0, true, None)
+        };
         write_table(
             &mut out,
             &[
                 row(0, true, None),
                 row(2, true, Some(1e-6)),
                 row(3, false, None),
+                skipped,
+                memory,
             ],
         )
         .unwrap();
         let text = String::from_utf8(out).unwrap();
         let lines: Vec<&str> = text.lines().collect();
-        assert_eq!(lines.len(), 4);
+        assert_eq!(lines.len(), 6);
         assert!(
             lines[1].ends_with("ok")
                 && lines[2].ends_with("FAIL")
                 && lines[3].ends_with("(reported)")
+                && lines[4].ends_with("skipped  skipped: absent")
         );
         assert!(lines[2].contains("1.000e-6") && lines[2].contains("moller-trumbore"));
+        assert!(lines[5].contains("  1.5  ok"), "{}", lines[5]);
     }
 
     #[test]
     fn csv_has_one_row_per_result_and_empty_missing_errors() {
-        let bytes = csv_bytes(&[row(0, true, None), row(1, false, Some(0.5))], "abc").unwrap();
+        let memory = Row {
+            build_bytes: Some(4096),
+            note: "bound 1, 2".into(),
+            ..row(0, true, None)
+        };
+        let bytes = csv_bytes(
+            &[row(0, true, None), row(1, false, Some(0.5)), memory],
+            "abc",
+        )
+        .unwrap();
         let text = String::from_utf8(bytes).unwrap();
         let lines: Vec<&str> = text.lines().collect();
         assert_eq!(
             lines[0],
-            "case,structure,kernel,rays,failures,worst_error,required_zero,commit"
+            "case,structure,kernel,rays,failures,worst_error,build_bytes,required_zero,skipped,note,commit"
         );
-        assert_eq!(lines[1], "leaks/cube,naive,moller-trumbore,10,0,,true,abc");
+        assert_eq!(
+            lines[1],
+            "leaks/cube,naive,moller-trumbore,10,0,,,true,false,,abc"
+        );
         assert_eq!(
             lines[2],
-            "leaks/cube,naive,moller-trumbore,10,1,0.5,false,abc"
+            "leaks/cube,naive,moller-trumbore,10,1,0.5,,false,false,,abc"
+        );
+        assert_eq!(
+            lines[3],
+            "leaks/cube,naive,moller-trumbore,10,0,,4096,true,false,\"bound 1, 2\",abc"
         );
     }
 }

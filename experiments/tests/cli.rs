@@ -944,10 +944,19 @@ fn stress_quick_prints_every_row_writes_the_csv_and_passes() {
         assert!(out.contains(case), "{case} not printed");
     }
     for r in &rows {
-        assert!(r[3].parse::<u64>().unwrap() > 0, "{r:?} traced no rays");
+        // Skipped rows (the bunny not fetched) and build-memory rows trace no rays.
         assert!(
-            &r[6] == "false" || &r[4] == "0",
+            r[3].parse::<u64>().unwrap() > 0 || &r[8] == "true" || !r[6].is_empty(),
+            "{r:?} traced no rays"
+        );
+        assert!(
+            &r[7] == "false" || &r[4] == "0",
             "{r:?}: a required-zero count is not zero"
         );
     }
+    assert!(
+        rows.iter()
+            .any(|r| r[0] == *"build-memory/million" && r[6].parse::<u64>().is_ok()),
+        "build memory measured"
+    );
 }

@@ -13,6 +13,20 @@
 //!   the watertight kernel and only where the scene's size is at least 1e-4 of its
 //!   distance from the origin (see [`reference_required`]); beyond that, f32 vertices
 //!   are quantised to a few ulps per triangle and the rows show where it breaks down.
+//! - Peak build memory is required to stay within [`BUILD_BYTES_PER_PRIM`] bytes per
+//!   primitive (the `build-memory` rows).
+//!
+//! Rays are traced in parallel (rayon); each ray's verdict depends on that ray alone and
+//! tallies are sums and maxima, so the table is the same for any thread count. Builds
+//! run one at a time, which the build-memory figures need.
+
+mod build_memory;
+mod interior;
+mod leaks;
+mod memory;
+
+pub use build_memory::{BUILD_BYTES_PER_PRIM, ProbeCommand, answer_build_probe, build_memory};
+pub use leaks::{FULL_LEAK_RAYS, NAIVE_LEAK_TESTS, leaks};
 
 use glam::{DVec3, Vec3};
 use rand::{RngExt, SeedableRng};
@@ -23,6 +37,7 @@ use raylab_geom::offset::DEFAULT_FIXED_EPSILON;
 use raylab_geom::{
     Hit, Ray, Sphere, Triangle, TriangleKernel, offset_fixed, offset_ray_origin, reference,
 };
+use rayon::prelude::*;
 use std::ops::ControlFlow;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
@@ -69,8 +84,15 @@ pub struct Row {
     /// The case's error measure where it has one (relative t error against the expected
     /// or f64 answer).
     pub worst_error: Option<f64>,
+    /// Peak build memory in bytes, on `build-memory` rows.
+    pub build_bytes: Option<u64>,
     /// Whether `failures` must be zero.
     pub required_zero: bool,
+    /// Whether the case could not run here (its input is absent); `note` says why.
+    pub skipped: bool,
+    /// What else a reader of the row needs: why it was skipped, a smaller ray set, the
+    /// bound checked. Empty when nothing.
+    pub note: String,
 }
 
 impl Row {
@@ -88,13 +110,14 @@ pub fn kernel_name(kernel: TriangleKernel) -> &'static str {
     }
 }
 
-/// Every case, in table order.
-pub fn all(budget: Budget) -> Vec<Row> {
+/// Every case, in table order; `probe` is how [`build_memory`] measures builds.
+pub fn all(budget: Budget, probe: &ProbeCommand) -> Vec<Row> {
     let mut rows = leaks(budget);
     rows.extend(shared_edges(budget));
     rows.extend(far_and_scaled(budget));
     rows.extend(degenerate_rays(budget));
     rows.extend(degenerate_scenes(budget));
+    rows.extend(build_memory(budget, probe));
     rows.extend(self_intersection(budget));
     rows
 }
@@ -116,6 +139,35 @@ impl Tally {
     fn error(&mut self, e: f64) {
         self.worst = Some(self.worst.map_or(e, |w| w.max(e)));
     }
+
+    fn merge(mut self, other: Tally) -> Tally {
+        self.rays += other.rays;
+        self.failures += other.failures;
+        if let Some(e) = other.worst {
+            self.error(e);
+        }
+        self
+    }
+}
+
+/// Tallies `check` for items `0..n` in parallel. Counts are summed and errors maximised,
+/// which no order of the threads changes.
+fn tally(n: usize, check: impl Fn(usize, &mut Tally) + Sync + Send) -> Tally {
+    (0..n)
+        .into_par_iter()
+        .fold(Tally::default, |mut t, i| {
+            check(i, &mut t);
+            t
+        })
+        .reduce(Tally::default, Tally::merge)
+}
+
+/// Naive's answers to `rays`, in order.
+fn naive_answers(prims: &PrimitiveSet, rays: &[Ray]) -> Vec<Answers> {
+    let naive = AnyAccel::build(&AccelConfig::Naive, prims);
+    rays.par_iter()
+        .map(|r| Answers::of(&naive.accel, r))
+        .collect()
 }
 
 /// Builds every registered structure over `prims` and tallies `per` on it; a panic in
@@ -144,8 +196,32 @@ fn rows(
                 rays: tally.rays,
                 failures: tally.failures,
                 worst_error: tally.worst,
+                build_bytes: None,
                 required_zero,
+                skipped: false,
+                note: String::new(),
             }
+        })
+        .collect()
+}
+
+/// One skipped row per structure and kernel for `case`, saying why.
+fn skipped_rows(case: &str, note: &str) -> Vec<Row> {
+    KERNELS
+        .iter()
+        .flat_map(|&kernel| {
+            AccelConfig::all().into_iter().map(move |config| Row {
+                case: case.into(),
+                structure: config.label(),
+                kernel,
+                rays: 0,
+                failures: 0,
+                worst_error: None,
+                build_bytes: None,
+                required_zero: true,
+                skipped: true,
+                note: note.into(),
+            })
         })
         .collect()
 }
@@ -189,84 +265,6 @@ fn rays_into(prims: &PrimitiveSet, n: usize, rng: &mut Pcg64Mcg) -> Vec<Ray> {
             Ray::new(o, target - o)
         })
         .collect()
-}
-
-/// The part of a closed mesh a leak ray may start from.
-#[derive(Clone, Copy)]
-enum Interior {
-    /// A ball about the origin of this radius.
-    Ball(f32),
-    /// Points within this distance of the unit circle in the xz plane.
-    Tube(f32),
-    /// The cube `[-h, h]³`.
-    Cube(f32),
-}
-
-impl Interior {
-    fn sample(self, rng: &mut Pcg64Mcg) -> Vec3 {
-        match self {
-            Interior::Ball(r) => unit(rng) * r * rng.random::<f32>(),
-            Interior::Tube(r) => {
-                let a = rng.random::<f32>() * std::f32::consts::TAU;
-                let b = rng.random::<f32>() * std::f32::consts::TAU;
-                let rho = r * rng.random::<f32>();
-                let ring = 1.0 + rho * b.cos();
-                Vec3::new(ring * a.cos(), rho * b.sin(), ring * a.sin())
-            }
-            Interior::Cube(h) => {
-                (Vec3::new(rng.random(), rng.random(), rng.random()) * 2.0 - Vec3::ONE) * h
-            }
-        }
-    }
-}
-
-/// Case 1: rays from strictly inside each closed mesh, in random directions and aimed
-/// exactly at vertices and edge midpoints. A miss is a leak.
-pub fn leaks(budget: Budget) -> Vec<Row> {
-    // The tube's polygonal inradius is 0.35·cos(π/v) > 0.34 and the icosphere's is above
-    // 0.98 from level 2 on, so these regions are strictly inside.
-    let meshes = [
-        (
-            "icosphere",
-            "builtin:icosphere?level=3",
-            Interior::Ball(0.9),
-        ),
-        ("torus", "builtin:torus?n=2000", Interior::Tube(0.3)),
-        ("cube", "builtin:cube?s=4", Interior::Cube(0.99)),
-    ];
-    let n = budget.pick(1500, 50_000);
-    let mut out = Vec::new();
-    for (mesh, name, interior) in meshes {
-        let scene = raylab_datasets::resolve(name).expect("built-in");
-        assert!(scene.closed, "{name} must be closed for a leak test");
-        let tris = scene.prims.triangles();
-        let mut rng = Pcg64Mcg::seed_from_u64(SEED);
-        let rays: Vec<Ray> = (0..n)
-            .map(|i| {
-                let o = interior.sample(&mut rng);
-                let tri = &tris[rng.random_range(0..tris.len())];
-                let k = rng.random_range(0..3);
-                let dir = match i % 3 {
-                    0 => unit(&mut rng),
-                    1 => tri.v[k] - o,
-                    _ => (tri.v[k] + tri.v[(k + 1) % 3]) * 0.5 - o,
-                };
-                Ray::new(o, dir)
-            })
-            .collect();
-        for kernel in KERNELS {
-            let prims = scene.prims.clone().with_kernel(kernel);
-            let required = kernel == TriangleKernel::Watertight;
-            out.extend(rows(&format!("leaks/{mesh}"), &prims, required, |a| {
-                let mut t = Tally::default();
-                for r in &rays {
-                    t.check(a.closest_hit(r, &mut NoStats).is_some() && a.any_hit(r, &mut NoStats));
-                }
-                t
-            }));
-        }
-    }
-    out
 }
 
 /// An 8×8 tessellated square on z = 0 with integer vertices; the diagonal alternates, so
@@ -325,22 +323,19 @@ pub fn shared_edges(budget: Budget) -> Vec<Row> {
     let mut out = Vec::new();
     for kernel in KERNELS {
         let prims = prim_set(&tris, &[], kernel);
-        let naive = AnyAccel::build(&AccelConfig::Naive, &prims);
-        let expected: Vec<Answers> = rays.iter().map(|r| Answers::of(&naive.accel, r)).collect();
+        let expected = naive_answers(&prims, &rays);
         out.extend(rows(
             "shared-edges/hit",
             &prims,
             kernel == TriangleKernel::Watertight,
             |a| {
-                let mut t = Tally::default();
-                for r in &rays {
-                    let h = a.closest_hit(r, &mut NoStats);
+                tally(rays.len(), |i, t| {
+                    let h = a.closest_hit(&rays[i], &mut NoStats);
                     t.check(h.is_some());
                     if let Some(h) = h {
                         t.error(((h.t - 4.0) / 4.0).abs() as f64);
                     }
-                }
-                t
+                })
             },
         ));
         out.extend(rows("shared-edges/tie-rule", &prims, true, |a| {
@@ -353,12 +348,10 @@ pub fn shared_edges(budget: Budget) -> Vec<Row> {
 /// Rays where `a` differs from naive's answers, or the answers break the tie rule or
 /// report a primitive twice.
 fn agreement(a: &AnyAccel, rays: &[Ray], expected: &[Answers]) -> Tally {
-    let mut t = Tally::default();
-    for (r, e) in rays.iter().zip(expected) {
-        let got = Answers::of(a, r);
-        t.check(got.is_consistent() && !got.compare(e).any_difference());
-    }
-    t
+    tally(rays.len(), |i, t| {
+        let got = Answers::of(a, &rays[i]);
+        t.check(got.is_consistent() && !got.compare(&expected[i]).any_difference());
+    })
 }
 
 /// Whether the f64 reference must be matched at translation `shift` and scale `scale`
@@ -398,24 +391,22 @@ pub fn far_and_scaled(budget: Budget) -> Vec<Row> {
             let case = format!("far/t={shift:e},s={scale:e}");
             for kernel in KERNELS {
                 let prims = prim_set(&t_tris, &t_spheres, kernel);
-                let naive = AnyAccel::build(&AccelConfig::Naive, &prims);
-                let expected: Vec<Answers> =
-                    rays.iter().map(|r| Answers::of(&naive.accel, r)).collect();
+                let expected = naive_answers(&prims, &rays);
                 let judged: Vec<(bool, Option<f64>)> = rays
-                    .iter()
+                    .par_iter()
                     .zip(&expected)
                     .map(|(r, e)| judge(&prims, r, e.closest))
                     .collect();
                 let required =
                     kernel == TriangleKernel::Watertight && reference_required(shift, scale);
                 out.extend(rows(&format!("{case}/f64"), &prims, required, |a| {
-                    let mut t = Tally::default();
-                    for ((r, e), j) in rays.iter().zip(&expected).zip(&judged) {
+                    tally(rays.len(), |i, t| {
+                        let r = &rays[i];
                         let got = a.closest_hit(r, &mut NoStats);
                         // Equal to naive's answer: reuse its verdict (the f64 check is
                         // O(primitives) per ray).
-                        let (ok, err) = if got == e.closest {
-                            *j
+                        let (ok, err) = if got == expected[i].closest {
+                            judged[i]
                         } else {
                             judge(&prims, r, got)
                         };
@@ -423,8 +414,7 @@ pub fn far_and_scaled(budget: Budget) -> Vec<Row> {
                         if let Some(err) = err {
                             t.error(err);
                         }
-                    }
-                    t
+                    })
                 }));
                 out.extend(rows(&format!("{case}/naive"), &prims, true, |a| {
                     agreement(a, &rays, &expected)
@@ -521,10 +511,9 @@ pub fn degenerate_rays(budget: Budget) -> Vec<Row> {
     let mut out = Vec::new();
     for kernel in KERNELS {
         let prims = prim_set(&tris, &spheres, kernel);
-        let naive = AnyAccel::build(&AccelConfig::Naive, &prims);
-        let expected: Vec<Answers> = rays.iter().map(|r| Answers::of(&naive.accel, r)).collect();
+        let expected = naive_answers(&prims, &rays);
         let judged: Vec<(bool, Option<f64>)> = rays
-            .iter()
+            .par_iter()
             .zip(&expected)
             .map(|(r, e)| judge(&prims, r, e.closest))
             .collect();
@@ -539,18 +528,16 @@ pub fn degenerate_rays(budget: Budget) -> Vec<Row> {
             t
         }));
         out.extend(rows("degenerate-rays/tmin=tmax", &prims, true, |a| {
-            let mut t = Tally::default();
-            for r in &empty {
+            tally(empty.len(), |i, t| {
                 t.check(
-                    Answers::of(a, r)
+                    Answers::of(a, &empty[i])
                         == Answers {
                             closest: None,
                             any: false,
                             all: vec![],
                         },
                 );
-            }
-            t
+            })
         }));
         // Not a property of the structure (they assume valid rays), but a row per
         // structure keeps the table uniform: every one sees the same boundary check.
@@ -568,11 +555,7 @@ pub fn degenerate_rays(budget: Budget) -> Vec<Row> {
 /// Case 5: scenes no structure should be surprised by: none, one, coincident and copied
 /// primitives, a flat scene, and one huge triangle among tiny ones.
 pub fn degenerate_scenes(budget: Budget) -> Vec<Row> {
-    let tri = Triangle::new(
-        Vec3::new(-1.0, -1.0, 0.5),
-        Vec3::new(1.0, -0.5, 0.0),
-        Vec3::new(0.0, 1.0, -0.5),
-    );
+    let tri = copied_triangle();
     let p = Vec3::new(0.25, -0.5, 0.125);
     let mut rng = Pcg64Mcg::seed_from_u64(SEED);
     let flat: Vec<Triangle> = triangles_of("builtin:soup?n=500&seed=5&size=2")
@@ -605,7 +588,9 @@ pub fn degenerate_scenes(budget: Budget) -> Vec<Row> {
             vec![Sphere::new(p, 0.0); 20],
             300,
         ),
-        ("copies", vec![tri; copies], vec![], budget.pick(30, 200)),
+        // Few rays: each meets all the copies in every k-d leaf it crosses (the copies
+        // cannot be split apart), tens of millions of tests per ray at 100k.
+        ("copies", vec![tri; copies], vec![], budget.pick(30, 32)),
         ("flat", flat, vec![], budget.pick(500, 2000)),
         ("huge-among-tiny", huge, vec![], budget.pick(500, 2000)),
     ];
@@ -614,9 +599,7 @@ pub fn degenerate_scenes(budget: Budget) -> Vec<Row> {
         for kernel in KERNELS {
             let prims = prim_set(&tris, &spheres, kernel);
             let rays = rays_into(&prims, n, &mut Pcg64Mcg::seed_from_u64(SEED));
-            let naive = AnyAccel::build(&AccelConfig::Naive, &prims);
-            let expected: Vec<Answers> =
-                rays.iter().map(|r| Answers::of(&naive.accel, r)).collect();
+            let expected = naive_answers(&prims, &rays);
             out.extend(rows(
                 &format!("degenerate-scene/{name}"),
                 &prims,
@@ -626,6 +609,16 @@ pub fn degenerate_scenes(budget: Budget) -> Vec<Row> {
         }
     }
     out
+}
+
+/// The triangle of the `copies` scenes: not axis-aligned, so it crosses the cells and
+/// split planes of every structure.
+fn copied_triangle() -> Triangle {
+    Triangle::new(
+        Vec3::new(-1.0, -1.0, 0.5),
+        Vec3::new(1.0, -0.5, 0.0),
+        Vec3::new(0.0, 1.0, -0.5),
+    )
 }
 
 /// Snell refraction of unit `d` into the side `n` points away from, `eta = n1 / n2`.
@@ -678,21 +671,17 @@ pub fn self_intersection(budget: Budget) -> Vec<Row> {
                 let required = robust && kernel == TriangleKernel::Watertight;
                 let case = format!("self-hit/{offset}/t={shift:e}");
                 out.extend(rows(&case, &prims, required, |a| {
-                    let mut t = Tally::default();
-                    for pr in &primaries {
-                        secondaries(a, pr, light, robust, Count::SelfHits, &mut t);
-                    }
-                    t
+                    tally(primaries.len(), |i, t| {
+                        secondaries(a, &primaries[i], light, robust, Count::SelfHits, t);
+                    })
                 }));
                 // Reported only: the robust offset moves by 256 ulps per coordinate, two
                 // units at 1e5, which carries a refracted origin through a small sphere.
                 let case = format!("tunnel/{offset}/t={shift:e}");
                 out.extend(rows(&case, &prims, false, |a| {
-                    let mut t = Tally::default();
-                    for pr in &primaries {
-                        secondaries(a, pr, light, robust, Count::Tunnels, &mut t);
-                    }
-                    t
+                    tally(primaries.len(), |i, t| {
+                        secondaries(a, &primaries[i], light, robust, Count::Tunnels, t);
+                    })
                 }));
             }
         }

@@ -28,7 +28,13 @@ fn assert_clean(rows: &[Row]) {
         failed.join("\n")
     );
     for r in rows {
-        assert!(r.rays > 0, "{} {}: no rays traced", r.case, r.structure);
+        // A skipped row traced nothing by definition, a build-memory row measures a build.
+        assert!(
+            r.rays > 0 || r.skipped || r.build_bytes.is_some(),
+            "{} {}: no rays traced",
+            r.case,
+            r.structure
+        );
     }
 }
 
@@ -40,10 +46,20 @@ fn leaks() {
         .iter()
         .filter(|r| r.kernel == TriangleKernel::MollerTrumbore)
         .collect();
-    assert_eq!(mt.len(), 3 * raylab_accel::AccelConfig::all().len());
+    // icosphere, torus, cube and the bunny (skipped when it is not fetched).
+    assert_eq!(mt.len(), 4 * raylab_accel::AccelConfig::all().len());
     assert!(
-        mt.iter().all(|r| r.rays >= 1000 && !r.required_zero),
+        mt.iter()
+            .all(|r| (r.skipped || r.rays >= 1000) && !r.required_zero),
         "Möller–Trumbore leak rows run rays and are reported"
+    );
+    let bunny: Vec<_> = rows.iter().filter(|r| r.case == "leaks/bunny").collect();
+    let fetched = raylab_datasets::resolve("real:bunny").is_ok();
+    assert!(
+        bunny
+            .iter()
+            .all(|r| r.skipped != fetched && (fetched || r.note.contains("fetch-real.sh"))),
+        "the bunny runs when fetched and is skipped with the fetch command otherwise"
     );
 }
 
