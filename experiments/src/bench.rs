@@ -1,13 +1,13 @@
 //! `raylab bench`: build and trace time of each structure on one scene and ray kind,
 //! checked against naive before any speed is reported.
 //!
-//! For each structure: builds (median over `--repeats` when a build is cheap), one
-//! warm-up pass over the ray set, `--repeats` timed passes (median, min, max) of the query
-//! the ray kind calls for (closest hit for primary, secondary and random rays; any hit
-//! for shadow rays), then a separate counted pass for the work per ray. The ray set is
-//! made once and shared. Rows are in the one results schema ([`Record`], which
-//! `raylab plot` redraws); `run.json` beside the CSV records the machine, the compiler
-//! and the command line.
+//! For each structure: builds (median over `--repeats` when a build is cheap) and checks
+//! against naive; then one warm-up pass each, and `--repeats` timed passes (median, min,
+//! max) of the query the ray kind calls for (closest hit for primary, secondary and
+//! random rays; any hit for shadow rays), taken round robin across the structures; then
+//! a separate counted pass for the work per ray. The ray set is made once and shared.
+//! Rows are in the one results schema ([`Record`], which `raylab plot` redraws);
+//! `run.json` beside the CSV records the machine, the compiler and the command line.
 
 use crate::output::{AtomicFile, STDOUT, create_parent_dirs};
 use crate::provenance::git_commit;
@@ -172,12 +172,27 @@ pub fn run(args: &BenchArgs) -> Result<u64> {
         .map(|r| Answers::of(&naive.accel, r))
         .collect();
 
-    let mut rows = Vec::new();
-    for config in &configs {
-        rows.push(measure(
-            &scene, config, kind, &rays, &reference, args, &pool,
-        ));
+    let shadow = kind == RayKind::Shadow;
+    let built: Vec<Checked<'_>> = configs
+        .iter()
+        .map(|c| check(&scene, c, &rays, &reference, args))
+        .collect();
+    for b in &built {
+        trace_pass(&b.built, b.timed, shadow, args.threads, &pool); // warm-up
     }
+    // Round robin: repeat r of every structure before repeat r + 1 of any, so that a
+    // slow spell of a shared machine lands on all of them alike, not on one.
+    let mut passes = vec![Vec::with_capacity(args.repeats); built.len()];
+    for _ in 0..args.repeats {
+        for (b, p) in built.iter().zip(&mut passes) {
+            p.push(trace_pass(&b.built, b.timed, shadow, args.threads, &pool));
+        }
+    }
+    let rows: Vec<Row> = built
+        .into_iter()
+        .zip(passes)
+        .map(|(b, p)| finish(b, p, shadow, rays.len()))
+        .collect();
     let commit = git_commit();
     let mismatches: u64 = rows.iter().map(|r| r.mismatches).sum();
 
@@ -229,16 +244,26 @@ fn verified_count(rays: usize, prims: usize) -> usize {
     rays.min(budget as usize)
 }
 
-/// Builds, checks, times and counts one structure.
-fn measure(
-    scene: &Scene,
+/// A built structure, checked against naive, waiting for its timed passes.
+struct Checked<'p> {
+    built: Built<'p>,
+    /// Median build time.
+    build: Duration,
+    /// The rays it is timed on: all of them, or naive's affordable prefix.
+    timed: &'p [Ray],
+    mismatches: u64,
+    verified: usize,
+}
+
+/// Builds one structure (median over `--repeats` builds when a build is cheap) and
+/// checks its answers against naive's.
+fn check<'p>(
+    scene: &'p Scene,
     config: &AccelConfig,
-    kind: RayKind,
-    rays: &[Ray],
+    rays: &'p [Ray],
     reference: &[Answers],
     args: &BenchArgs,
-    pool: &rayon::ThreadPool,
-) -> Row {
+) -> Checked<'p> {
     let built = AnyAccel::build(config, &scene.prims);
     let mut builds = vec![built.info.build_time];
     if built.info.build_time < CHEAP_BUILD {
@@ -258,33 +283,40 @@ fn measure(
     } else {
         rays
     };
-    let shadow = kind == RayKind::Shadow;
-    trace_pass(&built, timed, shadow, args.threads, pool); // warm-up
-    let mut passes: Vec<Duration> = (0..args.repeats)
-        .map(|_| trace_pass(&built, timed, shadow, args.threads, pool))
-        .collect();
+    Checked {
+        built,
+        build: builds[builds.len() / 2],
+        timed,
+        mismatches,
+        verified: reference.len(),
+    }
+}
+
+/// The row of a structure whose passes were timed: their order statistics, and the
+/// work per ray from a separate counted pass.
+fn finish(c: Checked<'_>, mut passes: Vec<Duration>, shadow: bool, rays_in_set: usize) -> Row {
     passes.sort();
     let mut counters = Counters::default();
-    for r in timed {
+    for r in c.timed {
         if shadow {
-            built.accel.any_hit(r, &mut counters);
+            c.built.accel.any_hit(r, &mut counters);
         } else {
-            built.accel.closest_hit(r, &mut counters);
+            c.built.accel.closest_hit(r, &mut counters);
         }
     }
-    let counted = built.accel.counted();
-    let per_ray = |total: Option<u64>| total.map(|t| t as f64 / timed.len().max(1) as f64);
+    let counted = c.built.accel.counted();
+    let per_ray = |total: Option<u64>| total.map(|t| t as f64 / c.timed.len().max(1) as f64);
     Row {
-        config: config.clone(),
-        rays: timed.len(),
-        rays_in_set: rays.len(),
-        build: builds[builds.len() / 2],
+        config: c.built.config.clone(),
+        rays: c.timed.len(),
+        rays_in_set,
+        build: c.build,
         passes,
         nodes_per_ray: per_ray(counted.nodes_visited(&counters)),
         prims_per_ray: per_ray(counted.prims_tested(&counters)),
-        info: built.info,
-        mismatches,
-        verified: reference.len(),
+        info: c.built.info,
+        mismatches: c.mismatches,
+        verified: c.verified,
     }
 }
 
