@@ -55,6 +55,18 @@ pub(super) trait NodeStack {
     fn push(&mut self, node: Pending);
     /// Pops the most recent pending node.
     fn pop(&mut self) -> Option<Pending>;
+
+    /// Pops pending nodes until one starts within the culling distance, and returns it;
+    /// `None` when the stack runs out.
+    #[inline(always)]
+    fn pop_within(&mut self, mut t_cull: impl FnMut() -> f32) -> Option<u32> {
+        loop {
+            let (node, entry) = self.pop()?;
+            if entry <= t_cull() {
+                return Some(node);
+            }
+        }
+    }
 }
 
 /// The stack for trees no deeper than `ARRAY_STACK`.
@@ -176,79 +188,60 @@ impl<St: NodeStack> Walk for BinaryWalk<'_, St> {
         pr: &PreparedRay,
         stats: &mut S,
         t_min: f32,
-        t_cull: impl FnMut() -> f32,
-        leaf: impl FnMut(&[u32], &mut S) -> ControlFlow<()>,
+        mut t_cull: impl FnMut() -> f32,
+        mut leaf: impl FnMut(&[u32], &mut S) -> ControlFlow<()>,
     ) -> ControlFlow<()> {
-        walk::<S, St>(self, pr, stats, t_min, t_cull, leaf)
-    }
-}
-
-/// [`Walk::walk`] of the binary form.
-#[inline(always)]
-fn walk<S: Stats, St: NodeStack>(
-    bvh: &BinaryWalk<'_, St>,
-    pr: &PreparedRay,
-    stats: &mut S,
-    t_min: f32,
-    mut t_cull: impl FnMut() -> f32,
-    mut leaf: impl FnMut(&[u32], &mut S) -> ControlFlow<()>,
-) -> ControlFlow<()> {
-    let pairs = bvh.pairs;
-    let Some(root) = pairs.first().map(|p| &p.0[0]) else {
-        return ControlFlow::Continue(());
-    };
-    let br = BoxRay::new(pr);
-    let neg = pr.boxes.neg();
-    stats.box_tested();
-    if br.entry(&root.bounds, t_min, t_cull()).is_none() {
-        return ControlFlow::Continue(());
-    }
-    let mut stack = St::with_depth(bvh.depth as usize);
-    let mut index = 0;
-    loop {
-        let node = &pairs[index / 2].0[index % 2];
-        stats.node_visited();
-        if node.is_leaf() {
-            stats.leaf_visited();
-            let start = node.offset as usize;
-            leaf(&bvh.prim_ids[start..start + node.count as usize], stats)?;
-        } else {
-            let first = node.offset as usize;
-            let pair = &pairs[first / 2].0;
-            // The near child: the first (smaller centroids) unless the ray runs backwards
-            // along the split axis.
-            let near_slot = usize::from(neg[node.axis as usize]);
-            let (near, far) = (first + near_slot, first + (1 - near_slot));
-            let t_max = t_cull();
-            stats.box_tested();
-            stats.box_tested();
-            let t_near = br.entry(&pair[near_slot].bounds, t_min, t_max);
-            let t_far = br.entry(&pair[1 - near_slot].bounds, t_min, t_max);
-            match (t_near, t_far) {
-                (Some(_), Some(tf)) => {
-                    stack.push((far as u32, tf));
-                    index = near;
-                    continue;
-                }
-                (Some(_), None) => {
-                    index = near;
-                    continue;
-                }
-                (None, Some(_)) => {
-                    index = far;
-                    continue;
-                }
-                (None, None) => {}
-            }
+        let bvh = self;
+        let pairs = bvh.pairs;
+        let Some(root) = pairs.first().map(|p| &p.0[0]) else {
+            return ControlFlow::Continue(());
+        };
+        let br = BoxRay::new(pr);
+        let neg = pr.boxes.neg();
+        stats.box_tested();
+        if br.entry(&root.bounds, t_min, t_cull()).is_none() {
+            return ControlFlow::Continue(());
         }
-        // Pop the next pending node that still starts within the culling distance.
+        let mut stack = St::with_depth(bvh.depth as usize);
+        let mut index = 0;
         loop {
-            match stack.pop() {
-                Some((next, entry)) if entry <= t_cull() => {
-                    index = next as usize;
-                    break;
+            let node = &pairs[index / 2].0[index % 2];
+            stats.node_visited();
+            if node.is_leaf() {
+                stats.leaf_visited();
+                let start = node.offset as usize;
+                leaf(&bvh.prim_ids[start..start + node.count as usize], stats)?;
+            } else {
+                let first = node.offset as usize;
+                let pair = &pairs[first / 2].0;
+                // The near child: the first (smaller centroids) unless the ray runs backwards
+                // along the split axis.
+                let near_slot = usize::from(neg[node.axis as usize]);
+                let (near, far) = (first + near_slot, first + (1 - near_slot));
+                let t_max = t_cull();
+                stats.box_tested();
+                stats.box_tested();
+                let t_near = br.entry(&pair[near_slot].bounds, t_min, t_max);
+                let t_far = br.entry(&pair[1 - near_slot].bounds, t_min, t_max);
+                match (t_near, t_far) {
+                    (Some(_), Some(tf)) => {
+                        stack.push((far as u32, tf));
+                        index = near;
+                        continue;
+                    }
+                    (Some(_), None) => {
+                        index = near;
+                        continue;
+                    }
+                    (None, Some(_)) => {
+                        index = far;
+                        continue;
+                    }
+                    (None, None) => {}
                 }
-                Some(_) => {}
+            }
+            match stack.pop_within(&mut t_cull) {
+                Some(next) => index = next as usize,
                 None => return ControlFlow::Continue(()),
             }
         }

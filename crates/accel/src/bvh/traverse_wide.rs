@@ -138,15 +138,9 @@ impl<St: NodeStack> Walk for WideWalk<'_, St> {
                     continue;
                 }
             }
-            loop {
-                match stack.pop() {
-                    Some((node, entry)) if entry <= t_cull() => {
-                        next = node;
-                        break;
-                    }
-                    Some(_) => {}
-                    None => return ControlFlow::Continue(()),
-                }
+            match stack.pop_within(&mut t_cull) {
+                Some(node) => next = node,
+                None => return ControlFlow::Continue(()),
             }
         }
     }
