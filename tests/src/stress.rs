@@ -205,7 +205,8 @@ fn rows(
         .collect()
 }
 
-/// One skipped row per structure and kernel for `case`, saying why.
+/// One skipped row per structure and kernel for the leak case `case`, saying why;
+/// required zero where the rows it stands for would be (the watertight kernel's).
 fn skipped_rows(case: &str, note: &str) -> Vec<Row> {
     KERNELS
         .iter()
@@ -218,7 +219,7 @@ fn skipped_rows(case: &str, note: &str) -> Vec<Row> {
                 failures: 0,
                 worst_error: None,
                 build_bytes: None,
-                required_zero: true,
+                required_zero: kernel == TriangleKernel::Watertight,
                 skipped: true,
                 note: note.into(),
             })
