@@ -393,11 +393,7 @@ pub fn far_and_scaled(budget: Budget) -> Vec<Row> {
             for kernel in KERNELS {
                 let prims = prim_set(&t_tris, &t_spheres, kernel);
                 let expected = naive_answers(&prims, &rays);
-                let judged: Vec<(bool, Option<f64>)> = rays
-                    .par_iter()
-                    .zip(&expected)
-                    .map(|(r, e)| judge(&prims, r, e.closest))
-                    .collect();
+                let judged = judge_all(&prims, &rays, &expected);
                 let required =
                     kernel == TriangleKernel::Watertight && reference_required(shift, scale);
                 out.extend(rows(&format!("{case}/f64"), &prims, required, |a| {
@@ -428,6 +424,14 @@ pub fn far_and_scaled(budget: Budget) -> Vec<Row> {
 
 /// The f64 verdict on `got` and, where it hit the primitive the reference names, the
 /// relative t error.
+/// [`judge`] of naive's closest hit for every ray, in parallel.
+fn judge_all(prims: &PrimitiveSet, rays: &[Ray], expected: &[Answers]) -> Vec<(bool, Option<f64>)> {
+    rays.par_iter()
+        .zip(expected)
+        .map(|(r, e)| judge(prims, r, e.closest))
+        .collect()
+}
+
 fn judge(prims: &PrimitiveSet, ray: &Ray, got: Option<Hit>) -> (bool, Option<f64>) {
     let ok = !matches!(check_reference(prims, ray, got), RefOutcome::Disagree(_));
     let err = got.and_then(|g| {
@@ -513,11 +517,7 @@ pub fn degenerate_rays(budget: Budget) -> Vec<Row> {
     for kernel in KERNELS {
         let prims = prim_set(&tris, &spheres, kernel);
         let expected = naive_answers(&prims, &rays);
-        let judged: Vec<(bool, Option<f64>)> = rays
-            .par_iter()
-            .zip(&expected)
-            .map(|(r, e)| judge(&prims, r, e.closest))
-            .collect();
+        let judged = judge_all(&prims, &rays, &expected);
         out.extend(rows("degenerate-rays/axis", &prims, true, |a| {
             let mut t = agreement(a, &rays, &expected);
             for j in &judged {

@@ -30,7 +30,6 @@ use raylab_embree::{EmbreeScene, Quality};
 use raylab_geom::{Hit, Ray};
 use serde::{Deserialize, Serialize};
 use std::ops::ControlFlow;
-use std::time::Duration;
 
 /// Embree's build quality, as `embree:quality=low|medium|high` names it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -160,7 +159,6 @@ impl Accelerator for Embree<'_> {
         BuildInfo {
             prim_refs: self.prims.len() as u64,
             bytes: std::mem::size_of::<Self>() as u64,
-            build_time: Duration::ZERO,
             ..BuildInfo::default()
         }
     }
