@@ -118,6 +118,8 @@ struct RunInfo {
     cores: usize,
     rustc: String,
     profile: &'static str,
+    /// The widest instruction set this CPU offers (each row's `isa` says which it used).
+    isa: &'static str,
     commit: String,
     scene: String,
     prims: usize,
@@ -257,6 +259,7 @@ pub fn run(args: &BenchArgs) -> Result<u64> {
             } else {
                 "release"
             },
+            isa: raylab_accel::Isa::best().name(),
             commit,
             scene: scene.name.clone(),
             prims: scene.prims.len(),
@@ -405,6 +408,7 @@ fn records(rows: &[Row], scene: &Scene, kind: &str, args: &BenchArgs, commit: &s
                 prims_per_ray: r.prims_per_ray,
                 mem_bytes: Some(r.info.bytes),
                 sah_cost: r.info.sah_cost,
+                isa: r.info.isa.map_or_else(String::new, |i| i.name().to_owned()),
                 measured_cost: r.boxes_per_ray.zip(r.prims_per_ray).map(|(b, p)| {
                     SahConstants::SCORING.traversal * b + SahConstants::SCORING.intersection * p
                 }),

@@ -22,6 +22,9 @@ pub struct Provenance {
     pub commit: String,
     /// Enabled cargo features of raylab.
     pub features: Vec<&'static str>,
+    /// The widest instruction set this CPU offers the structures that choose one at run
+    /// time (the CSV's `isa` column says which each row used).
+    pub isa: &'static str,
     pub command: Vec<String>,
     /// Start, seconds since the Unix epoch.
     pub started_unix: u64,
@@ -46,6 +49,7 @@ impl Provenance {
             },
             commit: git_commit(),
             features: Vec::new(),
+            isa: raylab_accel::Isa::best().name(),
             command: std::env::args().collect(),
             started_unix: now_unix(),
             ended_unix: 0,

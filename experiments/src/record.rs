@@ -117,6 +117,11 @@ pub struct Record {
     pub commit: String,
     /// CPU model of the machine that measured.
     pub machine: String,
+    /// Instruction set the structure's queries ran with, for one that chooses it at run
+    /// time (`bvh`: `avx512`, `avx2`, `sse2`); empty for code compiled for the target's
+    /// baseline only.
+    #[serde(default)]
+    pub isa: String,
 }
 
 impl Record {

@@ -51,6 +51,7 @@ fn bench_writes_a_row_per_structure_and_run_json() {
         "seed",
         "commit",
         "machine",
+        "isa",
     ] {
         assert!(header.split(',').any(|c| c == column), "{column}: {header}");
     }
@@ -73,7 +74,16 @@ fn bench_writes_a_row_per_structure_and_run_json() {
         assert!(r["trace_ms_min"].parse::<f64>().unwrap() > 0.0, "{r:?}");
         assert!(!r["machine"].is_empty(), "{r:?}");
     }
-    assert_eq!(rows[1]["params"], "builder=binned,bins=16,leaf=4,width=4");
+    assert_eq!(
+        rows[1]["params"],
+        "builder=binned,bins=16,leaf=4,width=4,isa=auto"
+    );
+    // The BVH says which instruction set its queries ran with; naive and obvhs run
+    // their baseline code and leave the column empty.
+    let isas = ["avx512", "avx2", "sse2", "neon", "scalar"];
+    assert!(isas.contains(&rows[1]["isa"].as_str()), "{:?}", rows[1]);
+    assert_eq!(rows[0]["isa"], "", "naive chooses no instruction set");
+    assert_eq!(rows[3]["isa"], "", "nor obvhs");
     assert!(
         rows[1]["nodes_per_ray"].parse::<f64>().unwrap() > 0.0,
         "bvh counts nodes"
@@ -90,7 +100,7 @@ fn bench_writes_a_row_per_structure_and_run_json() {
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let json = std::fs::read_to_string(dir.path().join("bench/soup.run.json")).unwrap();
     assert!(
-        json.contains("\"cpu\"") && json.contains("\"command\""),
+        json.contains("\"cpu\"") && json.contains("\"command\"") && json.contains("\"isa\""),
         "{json}"
     );
     assert!(out.contains("Mrays/s"), "{out}");

@@ -67,4 +67,7 @@ pub struct BuildInfo {
     pub build_time: Duration,
     /// SAH cost of the tree under the shared cost function, where it applies.
     pub sah_cost: Option<f64>,
+    /// The instruction set the queries run with, for a structure that chooses one at run
+    /// time ([`crate::simd`]); `None` for code compiled for the target's baseline only.
+    pub isa: Option<crate::simd::Isa>,
 }

@@ -58,12 +58,14 @@ impl EmbreeQuality {
     }
 }
 
-/// Build parameters of [`Embree`]: `embree:quality=medium,threads=1`.
+/// Build parameters of [`Embree`]: `embree:quality=medium,threads=1,robust=off`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct EmbreeConfig {
     pub quality: EmbreeQuality,
     /// Build threads; 0 lets Embree use every core.
     pub threads: u32,
+    /// `RTC_SCENE_FLAG_ROBUST`: the mode closest to our watertight kernel.
+    pub robust: bool,
 }
 
 impl Default for EmbreeConfig {
@@ -71,6 +73,7 @@ impl Default for EmbreeConfig {
         Self {
             quality: EmbreeQuality::Medium,
             threads: 1,
+            robust: false,
         }
     }
 }
@@ -100,7 +103,7 @@ impl<'p> Embree<'p> {
             EmbreeQuality::Medium => Quality::Medium,
             EmbreeQuality::High => Quality::High,
         };
-        let scene = EmbreeScene::new(&tris, &spheres, config.threads, quality)
+        let scene = EmbreeScene::new(&tris, &spheres, config.threads, quality, config.robust)
             .map_err(|e| e.to_string())?;
         Ok(Self { prims, scene })
     }
@@ -189,12 +192,14 @@ mod tests {
         let prims = PrimitiveSet::new(soup(3000, 0.08, 5), vec![]).unwrap();
         let rays = rays_for(&prims, 2000, 2);
         let naive = Naive::build(&prims);
-        for quality in EmbreeQuality::ALL {
+        let configs = EmbreeQuality::ALL.map(|quality| (quality, false));
+        for (quality, robust) in configs.into_iter().chain([(EmbreeQuality::Medium, true)]) {
             let embree = Embree::build(
                 &prims,
                 EmbreeConfig {
                     quality,
                     threads: 1,
+                    robust,
                 },
             )
             .unwrap();

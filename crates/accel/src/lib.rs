@@ -19,6 +19,7 @@ pub mod obvhs;
 pub mod octree;
 pub mod registry;
 pub mod sah;
+pub mod simd;
 mod spatial;
 pub mod stats;
 #[cfg(test)]
@@ -35,5 +36,6 @@ pub use raylab_geom::{ParamError, Params, PreparedRay, PrimRef, PrimitiveError, 
 pub use raylab_geom::{clip, params, prims};
 pub use registry::{Entry, ParamKind, ParamSpec, Registry};
 pub use sah::{SahConstants, SahNode, tree_cost};
+pub use simd::{Isa, Job, Simd};
 pub use stats::{Counted, Counters, NoStats, Stats};
 pub use verify::{Answers, Disagreement};

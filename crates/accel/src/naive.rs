@@ -81,6 +81,7 @@ impl Accelerator for Naive<'_> {
             bytes: std::mem::size_of::<Self>() as u64,
             build_time: Duration::ZERO,
             sah_cost: None,
+            isa: None,
         }
     }
 }

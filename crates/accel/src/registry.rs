@@ -397,7 +397,7 @@ pub const BUILTIN: &[Entry] = &[
     },
     Entry {
         name: "bvh",
-        summary: "our BVH: a binary SAH build traversed as 4-wide nodes, or as pbrt-v4's binary nodes (width=2)",
+        summary: "our BVH: a binary SAH build traversed as 4-wide nodes, 8-wide (width=8) or pbrt-v4's binary nodes (width=2), on the widest instruction set the CPU has (isa=)",
         params: &[
             ParamSpec {
                 key: "builder",
@@ -429,8 +429,14 @@ pub const BUILTIN: &[Entry] = &[
                 kind: ParamKind::Choice(&BvhConfig::WIDTH_NAMES),
                 only_when: None,
             },
+            ParamSpec {
+                key: "isa",
+                default: ParamValue::Choice("auto"),
+                kind: ParamKind::Choice(&BvhConfig::ISA_NAMES),
+                only_when: None,
+            },
         ],
-        forms: &["width=2"],
+        forms: &["width=2", "width=8"],
         in_all: true,
         own_kernels: true,
         build: |c, prims| {
@@ -448,8 +454,9 @@ pub const BUILTIN: &[Entry] = &[
                 bins,
                 leaf: c.int("leaf") as u32,
                 width: c.choice("width").parse().expect("a registered width"),
+                isa: BvhConfig::isa_named(c.choice("isa")),
             };
-            Ok(AnyAccel::Bvh(Bvh::build(prims, config)))
+            Bvh::try_build(prims, config).map(AnyAccel::Bvh)
         },
     },
     Entry {
@@ -488,6 +495,12 @@ pub const BUILTIN: &[Entry] = &[
                 kind: ParamKind::Int { min: 0, max: 256 },
                 only_when: None,
             },
+            ParamSpec {
+                key: "robust",
+                default: ParamValue::Choice("off"),
+                kind: ParamKind::Choice(&["off", "on"]),
+                only_when: None,
+            },
         ],
         forms: &[],
         in_all: false,
@@ -500,6 +513,7 @@ pub const BUILTIN: &[Entry] = &[
             let config = crate::embree::EmbreeConfig {
                 quality,
                 threads: c.int("threads") as u32,
+                robust: c.choice("robust") == "on",
             };
             crate::embree::Embree::build(prims, config).map(AnyAccel::Embree)
         },
@@ -525,6 +539,7 @@ fn obvhs_config(c: &AccelConfig) -> ObvhsConfig {
 mod tests {
     use super::*;
     use crate::params::ParamError;
+    use crate::simd::Isa;
 
     #[test]
     fn names_lists_and_all() {
@@ -566,10 +581,15 @@ mod tests {
                 );
             }
         }
-        assert_eq!(AccelConfig::all_forms().len(), AccelConfig::all().len() + 1);
+        let forms = AccelConfig::all_forms();
+        assert_eq!(forms.len(), AccelConfig::all().len() + 2);
         assert_eq!(
-            AccelConfig::all_forms().last().unwrap().label(),
-            "bvh:builder=binned,bins=16,leaf=4,width=2"
+            forms[forms.len() - 2].label(),
+            "bvh:builder=binned,bins=16,leaf=4,width=2,isa=auto"
+        );
+        assert_eq!(
+            forms[forms.len() - 1].label(),
+            "bvh:builder=binned,bins=16,leaf=4,width=8,isa=auto"
         );
     }
 
@@ -614,9 +634,12 @@ mod tests {
     #[test]
     fn bvh_and_obvhs_parameters_parse_and_print_canonically() {
         let c = AccelConfig::parse("bvh:bins=32,leaf=2").unwrap();
-        assert_eq!(c.label(), "bvh:builder=binned,bins=32,leaf=2,width=4");
-        let c = AccelConfig::parse("bvh:builder=sweep,width=2").unwrap();
-        assert_eq!(c.params_string(), "builder=sweep,leaf=4,width=2");
+        assert_eq!(
+            c.label(),
+            "bvh:builder=binned,bins=32,leaf=2,width=4,isa=auto"
+        );
+        let c = AccelConfig::parse("bvh:builder=sweep,width=2,isa=avx2").unwrap();
+        assert_eq!(c.params_string(), "builder=sweep,leaf=4,width=2,isa=avx2");
         assert_eq!(
             AccelConfig::parse("obvhs-cwbvh").unwrap().label(),
             "obvhs-cwbvh:preset=medium"
@@ -626,7 +649,7 @@ mod tests {
         assert_eq!(list.len(), 2);
         assert_eq!(list[1].label(), "obvhs-bvh2:preset=fastest");
         for builder in BvhBuilder::NAMES {
-            for (leaf, width) in [(1, 2), (8, 4)] {
+            for (leaf, width) in [(1, 2), (8, 4), (2, 8)] {
                 let c =
                     AccelConfig::parse(&format!("bvh:builder={builder},leaf={leaf},width={width}"))
                         .unwrap();
@@ -652,13 +675,33 @@ mod tests {
         assert!(bad("bvh:leaf=0").contains("1..=255"));
         assert!(bad("bvh:builder=sah").contains("binned, sweep, median, midpoint"));
         assert!(bad("bvh:builder=sweep,bins=8").contains("only builder=binned uses bins"));
-        assert!(bad("bvh:width=8").contains("valid: 2, 4"));
+        assert!(bad("bvh:width=16").contains("valid: 2, 4, 8"));
+        assert!(bad("bvh:isa=avx").contains("valid: auto, avx512, avx2"));
         assert!(bad("obvhs-cwbvh:preset=quick").contains("very_slow"));
         let e = AccelConfig::parse("bvh:lef=2").unwrap_err().to_string();
         assert_eq!(
             e,
-            "bvh: unknown parameter 'lef' (valid: builder, bins, leaf, width)"
+            "bvh: unknown parameter 'lef' (valid: builder, bins, leaf, width, isa)"
         );
+    }
+
+    #[test]
+    fn an_instruction_set_the_cpu_lacks_is_a_build_error_that_names_it() {
+        let prims = PrimitiveSet::new(vec![], vec![]).unwrap();
+        for isa in Isa::ALL {
+            let c = AccelConfig::parse(&format!("bvh:width=8,isa={}", isa.name())).unwrap();
+            match AnyAccel::build(&c, &prims) {
+                Ok(built) => {
+                    assert!(Isa::available().contains(&isa));
+                    assert_eq!(built.info.isa, Some(isa));
+                }
+                Err(e) => {
+                    assert!(!Isa::available().contains(&isa));
+                    let e = e.to_string();
+                    assert!(e.contains(isa.name()) && e.contains("lacks"), "{e}");
+                }
+            }
+        }
     }
 
     #[test]

@@ -4,10 +4,10 @@
 use crate::{EmbreeError, Quality};
 use embree::sys::{
     RTCBufferType, RTCBuildQuality, RTCDevice, RTCError, RTCFormat, RTCGeometryType,
-    RTCIntersectContext, RTCIntersectContextFlags, RTCRay, RTCRayHit, RTCScene,
+    RTCIntersectContext, RTCIntersectContextFlags, RTCRay, RTCRayHit, RTCScene, RTCSceneFlags,
     rtcAttachGeometryByID, rtcCommitGeometry, rtcCommitScene, rtcGetDeviceError, rtcIntersect1,
     rtcNewDevice, rtcNewGeometry, rtcNewScene, rtcOccluded1, rtcReleaseDevice, rtcReleaseGeometry,
-    rtcReleaseScene, rtcSetNewGeometryBuffer, rtcSetSceneBuildQuality,
+    rtcReleaseScene, rtcSetNewGeometryBuffer, rtcSetSceneBuildQuality, rtcSetSceneFlags,
 };
 use std::ffi::CString;
 
@@ -40,12 +40,14 @@ fn check(device: RTCDevice, stage: &'static str) -> Result<(), EmbreeError> {
 
 impl RawScene {
     /// A device made with `config`, and a scene of the triangles (geometry 0) and point
-    /// spheres (geometry 1) built at `quality` and committed.
+    /// spheres (geometry 1) built at `quality`, in robust mode when `robust`, and
+    /// committed.
     pub fn new(
         config: &str,
         triangles: &[[[f32; 3]; 3]],
         spheres: &[([f32; 3], f32)],
         quality: Quality,
+        robust: bool,
     ) -> Result<Self, EmbreeError> {
         let c = CString::new(config).map_err(|_| EmbreeError::Device(config.into()))?;
         // SAFETY: `c` is a NUL-terminated string that outlives the call.
@@ -69,6 +71,10 @@ impl RawScene {
         };
         // SAFETY: `raw.scene` is a live scene.
         unsafe { rtcSetSceneBuildQuality(raw.scene, quality) };
+        if robust {
+            // SAFETY: `raw.scene` is a live scene, not yet committed.
+            unsafe { rtcSetSceneFlags(raw.scene, RTCSceneFlags::ROBUST) };
+        }
         if !triangles.is_empty() {
             let vertices: Vec<f32> = triangles.iter().flatten().flatten().copied().collect();
             let indices: Vec<u32> = (0..3 * triangles.len() as u32).collect();

@@ -71,12 +71,15 @@ impl std::fmt::Debug for EmbreeScene {
 
 impl EmbreeScene {
     /// Builds a scene over `triangles` (three corners each) and `spheres` (centre,
-    /// radius) on a device with `threads` build threads (0: Embree's default, all).
+    /// radius) on a device with `threads` build threads (0: Embree's default, all);
+    /// `robust` sets `RTC_SCENE_FLAG_ROBUST` (traversal and kernels that avoid
+    /// optimisations which can miss hits at edges, at some speed).
     pub fn new(
         triangles: &[[[f32; 3]; 3]],
         spheres: &[([f32; 3], f32)],
         threads: u32,
         quality: Quality,
+        robust: bool,
     ) -> Result<Self, EmbreeError> {
         let total = triangles.len() + spheres.len();
         let count = u32::try_from(total).map_err(|_| EmbreeError::TooMany(total))?;
@@ -85,7 +88,7 @@ impl EmbreeScene {
         } else {
             format!("threads={threads}")
         };
-        let raw = ffi::RawScene::new(&config, triangles, spheres, quality)?;
+        let raw = ffi::RawScene::new(&config, triangles, spheres, quality, robust)?;
         Ok(Self {
             raw,
             triangles: count - spheres.len() as u32,
@@ -130,7 +133,7 @@ mod tests {
     #[test]
     fn finds_the_triangle_and_the_sphere_with_the_callers_ids() {
         let spheres = [([0.0, 0.0, 5.0], 1.0)];
-        let scene = EmbreeScene::new(&quad(), &spheres, 1, Quality::Medium).unwrap();
+        let scene = EmbreeScene::new(&quad(), &spheres, 1, Quality::Medium, false).unwrap();
         let down = [0.0, 0.0, -1.0];
         let h = scene
             .intersect([0.5, -0.5, 2.0], down, 0.0, f32::INFINITY)
@@ -157,8 +160,13 @@ mod tests {
 
     #[test]
     fn an_empty_scene_misses_everything() {
-        for quality in [Quality::Low, Quality::Medium, Quality::High] {
-            let scene = EmbreeScene::new(&[], &[], 1, quality).unwrap();
+        for (quality, robust) in [
+            (Quality::Low, false),
+            (Quality::Medium, false),
+            (Quality::High, false),
+            (Quality::Medium, true),
+        ] {
+            let scene = EmbreeScene::new(&[], &[], 1, quality, robust).unwrap();
             assert!(
                 scene
                     .intersect([0.0; 3], [0.0, 0.0, 1.0], 0.0, 1e9)

@@ -1,14 +1,16 @@
 //! Our bounding volume hierarchy (`bvh`): a binary tree built top-down by one of four
 //! split rules, then written out in one of two traversal forms for an ordered,
-//! explicit-stack traversal: pbrt-v4's 32-byte binary nodes (`width=2`), or 4-wide nodes
-//! with lane-parallel box tests (`width=4`, the default).
+//! explicit-stack traversal: pbrt-v4's 32-byte binary nodes (`width=2`), or 4-wide or
+//! 8-wide nodes with lane-parallel box tests (`width=4`, the default, and `width=8`).
+//! Every query runs under the instruction set of `isa=` (by default the widest this CPU
+//! has, chosen when the tree is built; [`crate::simd`]).
 //!
 //! One file per operation: [`build`] (the shared top-down recursion, parallel on the
 //! caller's rayon pool for every rule but the sweep, leaf creation, the median and
 //! midpoint rules), `build_binned` and `build_sweep` (the two SAH split
 //! searches), [`flatten`] and [`wide`] (build form to the two traversal forms), [`node`]
 //! (the build form and binary nodes), `traverse` (the three queries and the binary walk)
-//! and `traverse_wide` (the 4-wide walk).
+//! and `traverse_wide` (the wide walks).
 
 pub mod blocks;
 pub mod build;
@@ -23,6 +25,7 @@ pub mod wide;
 use crate::accelerator::{Accelerator, BuildInfo};
 use crate::prims::PrimitiveSet;
 use crate::sah::{SahConstants, SahNode, tree_cost};
+use crate::simd::{Isa, Job, Simd};
 use crate::stats::Stats;
 use blocks::Blocks;
 use node::{LinearNode, NodePair};
@@ -81,7 +84,7 @@ impl BvhBuilder {
     };
 }
 
-/// Build parameters of [`Bvh`]: `bvh:builder=binned,bins=16,leaf=4,width=4`.
+/// Build parameters of [`Bvh`]: `bvh:builder=binned,bins=16,leaf=4,width=4,isa=auto`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct BvhConfig {
     pub builder: BvhBuilder,
@@ -90,8 +93,10 @@ pub struct BvhConfig {
     /// Most primitives a leaf may hold. SAH builders make a leaf earlier when its cost
     /// is no more than the best split's; median and midpoint split down to this size.
     pub leaf: u32,
-    /// Children per node of the traversal form: 2 (pbrt-v4's binary nodes) or 4.
+    /// Children per node of the traversal form: 2 (pbrt-v4's binary nodes), 4 or 8.
     pub width: u32,
+    /// Instruction set the queries run with; `None` for the widest this CPU has.
+    pub isa: Option<Isa>,
 }
 
 impl BvhConfig {
@@ -110,16 +115,30 @@ impl BvhConfig {
     /// ([`WideNode::count`]; the binary node's `u16` would allow more), and larger leaves
     /// would only measure the kernel.
     pub const LEAF: std::ops::RangeInclusive<u32> = 1..=255;
-    /// Default width: the 4-wide form, which traced faster than the binary form in
-    /// `raylab bench --accel bvh,bvh:width=2` on the soup and the bunny (the commands and
-    /// figures are in `results/bench/`, each `.run.json` holding its command line).
+    /// Default width: the 4-wide form. In `raylab bench --accel bvh,bvh:width=8,bvh:width=2`
+    /// (the commands and figures are in `results/bench/`, each `.run.json` holding its
+    /// command line) the binary form was the slowest on every scene and ray kind, and the
+    /// 8-wide form faster than the 4-wide on random and shadow rays but slower on the
+    /// teapot's primary rays, the kind a renderer traces most.
     pub const DEFAULT_WIDTH: u32 = 4;
     /// The traversal forms there are.
-    pub const WIDTHS: [u32; 2] = [2, 4];
+    pub const WIDTHS: [u32; 3] = [2, 4, 8];
     /// [`BvhConfig::DEFAULT_WIDTH`] as `bvh:width=` spells it.
     pub const DEFAULT_WIDTH_NAME: &'static str = "4";
     /// [`BvhConfig::WIDTHS`] as `bvh:width=` spells them.
-    pub const WIDTH_NAMES: [&'static str; 2] = ["2", "4"];
+    pub const WIDTH_NAMES: [&'static str; 3] = ["2", "4", "8"];
+    /// `bvh:isa=` values: `auto` (the widest this CPU has) and every [`Isa`].
+    pub const ISA_NAMES: [&'static str; 4] = [
+        "auto",
+        Isa::Avx512.name(),
+        Isa::Avx2.name(),
+        Isa::Baseline.name(),
+    ];
+
+    /// The instruction set `bvh:isa=` names: `None` for `auto`.
+    pub fn isa_named(name: &str) -> Option<Isa> {
+        Isa::ALL.into_iter().find(|isa| isa.name() == name)
+    }
 }
 
 impl Default for BvhConfig {
@@ -129,6 +148,7 @@ impl Default for BvhConfig {
             bins: Self::DEFAULT_BINS,
             leaf: Self::DEFAULT_LEAF,
             width: Self::DEFAULT_WIDTH,
+            isa: None,
         }
     }
 }
@@ -139,12 +159,91 @@ enum Form {
     /// [`LinearNode`]s in sibling pairs written depth first (an interior node's children
     /// at `offset` and `offset + 1`); `depth` is that of the deepest leaf, the root at 0.
     Binary { pairs: Vec<NodePair>, depth: u32 },
-    /// [`WideNode`]s, the root first; `depth` counts the wide nodes on the longest path.
-    Wide {
-        nodes: Vec<WideNode>,
-        depth: u32,
-        blocks: Blocks,
-    },
+    /// 4-wide nodes.
+    Wide4(WideForm<4>),
+    /// 8-wide nodes.
+    Wide8(WideForm<8>),
+}
+
+/// A wide traversal form.
+#[derive(Clone, Debug)]
+struct WideForm<const W: usize> {
+    /// Nodes, the root first.
+    nodes: Vec<WideNode<W>>,
+    /// Wide nodes on the longest path.
+    depth: u32,
+    /// The leaves' triangles in blocks, in id-list order.
+    blocks: Blocks,
+}
+
+impl<const W: usize> WideForm<W> {
+    fn new(tree: &build::BuildTree, prims: &PrimitiveSet) -> Self {
+        let wide = wide::collapse::<W>(tree);
+        Self {
+            nodes: wide.nodes,
+            depth: wide.depth,
+            blocks: Blocks::new(&tree.prim_ids, prims),
+        }
+    }
+
+    /// Interior nodes and leaf lanes.
+    fn node_counts(&self) -> (u64, u64) {
+        let leaves = self
+            .nodes
+            .iter()
+            .map(|n| n.count[..n.len as usize].iter().filter(|&&c| c > 0).count())
+            .sum::<usize>();
+        (self.nodes.len() as u64, leaves as u64)
+    }
+
+    /// Bytes of the nodes and the blocks.
+    fn bytes(&self) -> usize {
+        std::mem::size_of_val(self.nodes.as_slice()) + self.blocks.bytes()
+    }
+
+    fn sah_cost(&self) -> Option<f64> {
+        let root = self.nodes.first()?.bounds();
+        let interior = self.nodes.iter().map(|n| SahNode::Interior {
+            area: n.bounds().surface_area() as f64,
+            boxes: u32::from(n.len),
+        });
+        let leaves = self.nodes.iter().flat_map(|n| {
+            (0..n.len as usize)
+                .filter(|&i| n.count[i] > 0)
+                .map(|i| SahNode::Leaf {
+                    area: n.lane_bounds(i).surface_area() as f64,
+                    prims: n.count[i] as usize,
+                })
+        });
+        Some(tree_cost(
+            root.surface_area() as f64,
+            interior.chain(leaves),
+            SahConstants::SCORING,
+        ))
+    }
+
+    /// Runs `run` over this form's walk with the stack its depth needs.
+    #[inline(always)]
+    fn with_walk<R>(&self, prim_ids: &[u32], run: impl WalkUser<R>) -> R {
+        let (nodes, blocks, depth) = (self.nodes.as_slice(), &self.blocks, self.depth);
+        if (W - 1) * depth as usize <= ARRAY_STACK {
+            run.run(&WideWalk::<ArrayStack, W> {
+                nodes,
+                prim_ids,
+                blocks,
+                depth,
+                stack: PhantomData,
+            })
+        } else {
+            run.run(&WideWalk::<VecStack, W> {
+                nodes,
+                prim_ids,
+                blocks,
+                depth,
+                stack: PhantomData,
+            })
+        }
+    }
 }
 
 /// A BVH over a [`PrimitiveSet`] in traversal form, and the primitive ids of the
@@ -155,33 +254,55 @@ pub struct Bvh<'p> {
     form: Form,
     prim_ids: Vec<u32>,
     config: BvhConfig,
+    /// The instruction set every query runs with.
+    simd: Simd,
 }
 
 impl<'p> Bvh<'p> {
-    /// Builds over `prims` with `config`.
-    pub fn build(prims: &'p PrimitiveSet, config: BvhConfig) -> Self {
-        let tree = build::build(prims, &config);
-        let form = if config.width == 2 {
-            let flat = flatten::flatten(&tree);
-            Form::Binary {
-                pairs: flat.pairs,
-                depth: flat.depth,
-            }
-        } else {
-            let wide = wide::collapse(&tree);
-            let blocks = Blocks::new(&tree.prim_ids, prims);
-            Form::Wide {
-                nodes: wide.nodes,
-                depth: wide.depth,
-                blocks,
-            }
+    /// Builds over `prims` with `config`, or says why not: an instruction set this CPU
+    /// lacks.
+    pub fn try_build(prims: &'p PrimitiveSet, config: BvhConfig) -> Result<Self, String> {
+        let simd = match config.isa {
+            None => Simd::best(),
+            Some(isa) => Simd::new(isa).ok_or_else(|| {
+                let available: Vec<_> = Isa::available().iter().map(|i| i.name()).collect();
+                format!(
+                    "isa={}: this CPU lacks it (it has: {})",
+                    isa.name(),
+                    available.join(", ")
+                )
+            })?,
         };
-        Self {
+        let tree = build::build(prims, &config);
+        let form = match config.width {
+            2 => {
+                let flat = flatten::flatten(&tree);
+                Form::Binary {
+                    pairs: flat.pairs,
+                    depth: flat.depth,
+                }
+            }
+            4 => Form::Wide4(WideForm::new(&tree, prims)),
+            8 => Form::Wide8(WideForm::new(&tree, prims)),
+            w => return Err(format!("width={w}: not one of 2, 4, 8")),
+        };
+        Ok(Self {
             prims,
             form,
             prim_ids: tree.prim_ids,
             config,
-        }
+            simd,
+        })
+    }
+
+    /// Builds over `prims` with `config`, whose instruction set (if any) this CPU has.
+    pub fn build(prims: &'p PrimitiveSet, config: BvhConfig) -> Self {
+        Self::try_build(prims, config).unwrap_or_else(|e| panic!("bvh: {e}"))
+    }
+
+    /// The instruction set the queries run with.
+    pub fn isa(&self) -> Isa {
+        self.simd.isa()
     }
 
     /// The parameters it was built with.
@@ -189,26 +310,35 @@ impl<'p> Bvh<'p> {
         self.config
     }
 
-    /// The binary form's sibling pairs; empty for the wide form.
+    /// The binary form's sibling pairs; empty for the wide forms.
     pub fn pairs(&self) -> &[NodePair] {
         match &self.form {
             Form::Binary { pairs, .. } => pairs,
-            Form::Wide { .. } => &[],
+            Form::Wide4(_) | Form::Wide8(_) => &[],
         }
     }
 
-    /// The wide form's nodes, the root first; empty for the binary form.
-    pub fn wide_nodes(&self) -> &[WideNode] {
+    /// The 4-wide form's nodes, the root first; empty for the other forms.
+    pub fn wide4_nodes(&self) -> &[WideNode<4>] {
         match &self.form {
-            Form::Wide { nodes, .. } => nodes,
-            Form::Binary { .. } => &[],
+            Form::Wide4(f) => &f.nodes,
+            Form::Binary { .. } | Form::Wide8(_) => &[],
         }
     }
 
-    /// The wide form's leaf triangles in blocks; `None` for the binary form.
+    /// The 8-wide form's nodes, the root first; empty for the other forms.
+    pub fn wide8_nodes(&self) -> &[WideNode<8>] {
+        match &self.form {
+            Form::Wide8(f) => &f.nodes,
+            Form::Binary { .. } | Form::Wide4(_) => &[],
+        }
+    }
+
+    /// A wide form's leaf triangles in blocks; `None` for the binary form.
     pub fn blocks(&self) -> Option<&Blocks> {
         match &self.form {
-            Form::Wide { blocks, .. } => Some(blocks),
+            Form::Wide4(f) => Some(&f.blocks),
+            Form::Wide8(f) => Some(&f.blocks),
             Form::Binary { .. } => None,
         }
     }
@@ -235,10 +365,12 @@ impl<'p> Bvh<'p> {
     }
 
     /// Depth of the traversal form: of the deepest leaf (root at 0) in the binary form,
-    /// wide nodes on the longest path in the wide form.
+    /// wide nodes on the longest path in the wide forms.
     pub fn depth(&self) -> u32 {
-        match self.form {
-            Form::Binary { depth, .. } | Form::Wide { depth, .. } => depth,
+        match &self.form {
+            Form::Binary { depth, .. } => *depth,
+            Form::Wide4(f) => f.depth,
+            Form::Wide8(f) => f.depth,
         }
     }
 
@@ -249,19 +381,14 @@ impl<'p> Bvh<'p> {
                 let leaves = self.nodes().filter(|n| n.is_leaf()).count() as u64;
                 (self.nodes().count() as u64 - leaves, leaves)
             }
-            Form::Wide { nodes, .. } => {
-                let leaves = nodes
-                    .iter()
-                    .map(|n| n.count[..n.len as usize].iter().filter(|&&c| c > 0).count())
-                    .sum::<usize>();
-                (nodes.len() as u64, leaves as u64)
-            }
+            Form::Wide4(f) => f.node_counts(),
+            Form::Wide8(f) => f.node_counts(),
         }
     }
 
     /// The traversal form's cost under the shared scoring function: a node that a ray
     /// visits costs one box test per child, as the traversal counts it, so the binary
-    /// and 4-wide forms of one build compare.
+    /// and wide forms of one build compare.
     fn sah_cost(&self) -> Option<f64> {
         match &self.form {
             Form::Binary { pairs, .. } => {
@@ -283,34 +410,37 @@ impl<'p> Bvh<'p> {
                     SahConstants::SCORING,
                 ))
             }
-            Form::Wide { nodes, .. } => {
-                let root = nodes.first()?.bounds();
-                let interior = nodes.iter().map(|n| SahNode::Interior {
-                    area: n.bounds().surface_area() as f64,
-                    boxes: u32::from(n.len),
-                });
-                let leaves = nodes.iter().flat_map(|n| {
-                    (0..n.len as usize)
-                        .filter(|&i| n.count[i] > 0)
-                        .map(|i| SahNode::Leaf {
-                            area: n.lane_bounds(i).surface_area() as f64,
-                            prims: n.count[i] as usize,
-                        })
-                });
-                Some(tree_cost(
-                    root.surface_area() as f64,
-                    interior.chain(leaves),
-                    SahConstants::SCORING,
-                ))
-            }
+            Form::Wide4(f) => f.sah_cost(),
+            Form::Wide8(f) => f.sah_cost(),
         }
     }
 
-    /// Form and stack size picked once per query: the walks are monomorphised over both.
+    /// Form and stack size picked once per query (the walks are monomorphised over
+    /// both), run under the tree's instruction set.
     #[inline(always)]
-    fn with_walk<R>(&self, run: impl WalkUser<R>) -> R {
-        let prim_ids = self.prim_ids.as_slice();
-        match &self.form {
+    fn with_walk<R, U: WalkUser<R>>(&self, user: U) -> R {
+        self.simd.run(Query {
+            bvh: self,
+            user,
+            output: PhantomData,
+        })
+    }
+}
+
+/// One query over a [`Bvh`], as a [`Job`] for its instruction set.
+struct Query<'b, 'p, U, R> {
+    bvh: &'b Bvh<'p>,
+    user: U,
+    output: PhantomData<R>,
+}
+
+impl<U: WalkUser<R>, R> Job for Query<'_, '_, U, R> {
+    type Output = R;
+
+    #[inline(always)]
+    fn run(self) -> R {
+        let (run, prim_ids) = (self.user, self.bvh.prim_ids.as_slice());
+        match &self.bvh.form {
             Form::Binary { pairs, depth } => {
                 let depth = *depth;
                 if depth as usize <= ARRAY_STACK {
@@ -329,30 +459,8 @@ impl<'p> Bvh<'p> {
                     })
                 }
             }
-            Form::Wide {
-                nodes,
-                depth,
-                blocks,
-            } => {
-                let depth = *depth;
-                if (wide::WIDTH - 1) * depth as usize <= ARRAY_STACK {
-                    run.run(&WideWalk::<ArrayStack> {
-                        nodes,
-                        prim_ids,
-                        blocks,
-                        depth,
-                        stack: PhantomData,
-                    })
-                } else {
-                    run.run(&WideWalk::<VecStack> {
-                        nodes,
-                        prim_ids,
-                        blocks,
-                        depth,
-                        stack: PhantomData,
-                    })
-                }
-            }
+            Form::Wide4(f) => f.with_walk(prim_ids, run),
+            Form::Wide8(f) => f.with_walk(prim_ids, run),
         }
     }
 }
@@ -429,11 +537,15 @@ impl Accelerator for Bvh<'_> {
             max_depth: self.depth(),
             bytes: (std::mem::size_of::<Self>()
                 + std::mem::size_of_val(self.pairs())
-                + std::mem::size_of_val(self.wide_nodes())
-                + self.blocks().map_or(0, Blocks::bytes)
+                + match &self.form {
+                    Form::Binary { .. } => 0,
+                    Form::Wide4(f) => f.bytes(),
+                    Form::Wide8(f) => f.bytes(),
+                }
                 + std::mem::size_of_val(self.prim_ids.as_slice())) as u64,
             build_time: Duration::ZERO,
             sah_cost: self.sah_cost(),
+            isa: Some(self.isa()),
         }
     }
 }

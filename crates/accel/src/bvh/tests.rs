@@ -13,6 +13,7 @@ fn configs() -> Vec<BvhConfig> {
                     bins: 8,
                     leaf,
                     width,
+                    isa: None,
                 });
             }
         }
@@ -58,38 +59,67 @@ fn check_structure(bvh: &Bvh<'_>) {
                 }
             }
         }
-        Form::Wide { nodes, .. } => {
-            let mut reached = vec![false; nodes.len()];
-            let mut work = if nodes.is_empty() {
-                vec![]
-            } else {
-                vec![(0, 0)]
-            };
-            while let Some((i, d)) = work.pop() {
-                let node = &nodes[i];
-                assert!(!std::mem::replace(&mut reached[i], true), "node {i} twice");
-                assert!((1..=wide::WIDTH as u8).contains(&node.len));
-                // Only a root over one leaf has a single lane.
-                assert!(node.len > 1 || (i == 0 && node.count[0] > 0));
-                for lane in 0..node.len as usize {
-                    let b = node.lane_bounds(lane);
-                    if node.count[lane] > 0 {
-                        leaf(b, node.child[lane], node.count[lane] as usize, d + 1);
-                    } else {
-                        let c = node.child[lane] as usize;
-                        assert_eq!(b, nodes[c].bounds(), "a lane's box is its child's");
-                        work.push((c, d + 1));
-                    }
-                }
-                for lane in node.len as usize..wide::WIDTH {
-                    assert!(node.lane_bounds(lane).is_empty());
-                }
-            }
-            assert!(reached.iter().all(|&r| r), "every node reachable");
-        }
+        Form::Wide4(f) => check_wide(&f.nodes, &mut leaf),
+        Form::Wide8(f) => check_wide(&f.nodes, &mut leaf),
     }
     assert_eq!(seen, n);
     assert_eq!(deepest, bvh.depth());
+}
+
+/// The wide form's part of [`check_structure`]: every node reached once, lanes in use
+/// between 1 and `W`, each lane's box its child's, unused lanes empty.
+fn check_wide<const W: usize>(nodes: &[WideNode<W>], leaf: &mut impl FnMut(Aabb, u32, usize, u32)) {
+    let mut reached = vec![false; nodes.len()];
+    let mut work = if nodes.is_empty() {
+        vec![]
+    } else {
+        vec![(0, 0)]
+    };
+    while let Some((i, d)) = work.pop() {
+        let node = &nodes[i];
+        assert!(!std::mem::replace(&mut reached[i], true), "node {i} twice");
+        assert!((1..=W as u8).contains(&node.len));
+        // Only a root over one leaf has a single lane.
+        assert!(node.len > 1 || (i == 0 && node.count[0] > 0));
+        for lane in 0..node.len as usize {
+            let b = node.lane_bounds(lane);
+            if node.count[lane] > 0 {
+                leaf(b, node.child[lane], node.count[lane] as usize, d + 1);
+            } else {
+                let c = node.child[lane] as usize;
+                assert_eq!(b, nodes[c].bounds(), "a lane's box is its child's");
+                work.push((c, d + 1));
+            }
+        }
+        for lane in node.len as usize..W {
+            assert!(node.lane_bounds(lane).is_empty());
+        }
+    }
+    assert!(reached.iter().all(|&r| r), "every node reachable");
+}
+
+#[test]
+fn every_form_matches_naive_under_every_instruction_set_of_this_cpu() {
+    let soup = PrimitiveSet::new(soup(2000, 0.08, 11), vec![]).unwrap();
+    let mut scenes = degenerate_scenes();
+    scenes.push(("soup", soup));
+    for (name, prims) in &scenes {
+        let rays = rays_for(prims, 300, 5);
+        for isa in crate::simd::Isa::available() {
+            for width in BvhConfig::WIDTHS {
+                let config = BvhConfig {
+                    width,
+                    isa: Some(isa),
+                    ..BvhConfig::default()
+                };
+                let bvh = Bvh::build(prims, config);
+                assert_eq!(bvh.isa(), isa);
+                assert_eq!(bvh.info().isa, Some(isa));
+                check_structure(&bvh);
+                assert_matches_naive(&format!("{name} {config:?}"), &bvh, &rays);
+            }
+        }
+    }
 }
 
 #[test]
@@ -141,10 +171,11 @@ fn deep_trees_use_a_stack_sized_from_their_depth() {
                 bins,
                 leaf,
                 width,
+                isa: None,
             },
         );
-        // The wide walk pushes up to three entries per level.
-        let entries = bvh.depth() as usize * if width == 2 { 1 } else { 3 };
+        // A W-wide walk pushes up to W - 1 entries per level.
+        let entries = bvh.depth() as usize * (width as usize - 1);
         if builder != BvhBuilder::Sweep {
             assert!(entries > ARRAY_STACK, "{builder:?}: depth {}", bvh.depth());
         }
@@ -226,7 +257,8 @@ fn counters_count_the_traversal() {
             // At least two lanes per node except a lone leaf root; a tree of
             // `l` leaves has at most `l - 1` binary interior nodes, so fewer wide.
             assert!(info.nodes < info.leaves, "{info:?}");
-            (128 * bvh.wide_nodes().len(), info.nodes)
+            let nodes = bvh.wide4_nodes().len() * 128 + bvh.wide8_nodes().len() * 256;
+            (nodes, info.nodes)
         };
         assert_eq!(info.nodes, interior, "width {width}");
         // The wide form adds its triangles in blocks of four, in id-list order.
@@ -240,7 +272,14 @@ fn counters_count_the_traversal() {
         );
         leaves_of.push(info.leaves);
     }
-    assert_eq!(leaves_of[0], leaves_of[1], "the wide form keeps the leaves");
+    assert_eq!(
+        leaves_of[0], leaves_of[1],
+        "the 4-wide form keeps the leaves"
+    );
+    assert_eq!(
+        leaves_of[0], leaves_of[2],
+        "the 8-wide form keeps the leaves"
+    );
 }
 
 #[test]

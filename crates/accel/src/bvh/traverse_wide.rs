@@ -1,22 +1,22 @@
-//! The walk of the 4-wide form.
+//! The walk of the wide forms.
 //!
-//! A node's four slab tests run lane-parallel on glam's `Vec4`, with the same operations
-//! on the same inputs as the binary form's test, so each lane's entry distance is the
-//! one the binary walk computes for that box. Hit lanes are visited nearest entry first:
+//! A node's `W` slab tests run lane-parallel (loops over lane arrays that the compiler
+//! turns into one vector operation each), with the same operations on the same inputs
+//! as the binary form's test, so each lane's entry distance is the one the binary walk
+//! computes for that box. Hit lanes are visited nearest entry first:
 //! the nearest is entered at once, the others pushed farthest first (ties by lane, for a
 //! deterministic order). A popped entry is skipped when it starts beyond the culling
 //! distance, exactly as in the binary walk.
 //!
-//! Only an interior node pushes, at most `WIDTH - 1` entries, and only while one of its
+//! Only an interior node pushes, at most `W - 1` entries, and only while one of its
 //! children is being walked, so the stack never holds more than
-//! `(WIDTH - 1) · depth` entries: it is sized from the depth as in the binary walk.
+//! `(W - 1) · depth` entries: it is sized from the depth as in the binary walk.
 
 use super::blocks::Blocks;
 use super::traverse::{BvhWalk, Leaf, NodeStack};
-use super::wide::{WIDTH, WideNode};
+use super::wide::WideNode;
 use crate::prims::PreparedRay;
 use crate::stats::Stats;
-use glam::Vec4;
 use raylab_geom::aabb::FAR_SCALE;
 use std::ops::ControlFlow;
 
@@ -24,7 +24,7 @@ use std::ops::ControlFlow;
 /// lane's primitive range). Packed in one `u32`, so that a pending entry is the binary
 /// walk's 8-byte `(u32, f32)` and the two walks share their stacks.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-struct Entry(u32);
+struct Entry<const W: usize>(u32);
 
 /// An [`Entry`] unpacked.
 enum Target {
@@ -34,8 +34,8 @@ enum Target {
     Leaf { node: usize, lane: usize },
 }
 
-impl Entry {
-    /// Set for a leaf lane, whose low bits are then its position `node · WIDTH + lane`.
+impl<const W: usize> Entry<W> {
+    /// Set for a leaf lane, whose low bits are then its position `node · W + lane`.
     const LEAF: u32 = 1 << 31;
 
     /// The root node.
@@ -51,7 +51,7 @@ impl Entry {
     /// Leaf lane `lane` of the node at `node`.
     #[inline(always)]
     fn leaf(node: u32, lane: usize) -> Self {
-        Self(Self::LEAF | (node * WIDTH as u32 + lane as u32))
+        Self(Self::LEAF | (node * W as u32 + lane as u32))
     }
 
     #[inline(always)]
@@ -59,8 +59,8 @@ impl Entry {
         if self.0 & Self::LEAF != 0 {
             let position = (self.0 & !Self::LEAF) as usize;
             Target::Leaf {
-                node: position / WIDTH,
-                lane: position % WIDTH,
+                node: position / W,
+                lane: position % W,
             }
         } else {
             Target::Node(self.0)
@@ -68,10 +68,10 @@ impl Entry {
     }
 }
 
-/// The wide form's walk with stack `St`.
-pub(super) struct WideWalk<'a, St> {
+/// The `W`-wide form's walk with stack `St`.
+pub(super) struct WideWalk<'a, St, const W: usize> {
     /// Nodes, the root first.
-    pub nodes: &'a [WideNode],
+    pub nodes: &'a [WideNode<W>],
     pub prim_ids: &'a [u32],
     /// The leaves' triangles in blocks.
     pub blocks: &'a Blocks,
@@ -80,49 +80,57 @@ pub(super) struct WideWalk<'a, St> {
     pub stack: std::marker::PhantomData<St>,
 }
 
-/// The ray as the lane-parallel slab test reads it: origin and reciprocal direction
-/// splatted per axis, and per axis which corner (0 lower, 1 upper) is the near plane.
-struct BoxRay4 {
-    origin: [Vec4; 3],
-    inv_dir: [Vec4; 3],
+/// The ray as the lane-parallel slab test reads it: origin and reciprocal direction per
+/// axis, and per axis which corner (0 lower, 1 upper) is the near plane.
+struct BoxRay {
+    origin: [f32; 3],
+    inv_dir: [f32; 3],
     near: [usize; 3],
 }
 
-impl BoxRay4 {
+impl BoxRay {
     #[inline(always)]
     fn new(pr: &PreparedRay) -> Self {
         let (o, inv, neg) = (pr.ray.origin, pr.boxes.inv_dir(), pr.boxes.neg());
         Self {
-            origin: [Vec4::splat(o.x), Vec4::splat(o.y), Vec4::splat(o.z)],
-            inv_dir: [Vec4::splat(inv.x), Vec4::splat(inv.y), Vec4::splat(inv.z)],
+            origin: o.to_array(),
+            inv_dir: inv.to_array(),
             near: neg.map(usize::from),
         }
     }
 
-    /// Entry distances of the four lanes within `[tmin, tmax]`, and the mask of lanes
+    /// Entry distances of the `W` lanes within `[tmin, tmax]`, and the mask of lanes
     /// whose box the ray meets.
     ///
-    /// The running maximum is the *second* operand of each `max` (and the running
-    /// minimum of each `min`): `_mm_max_ps`/`_mm_min_ps` return the second operand when
-    /// either is NaN, so the `0·∞ = NaN` of a ray in a slab's plane is dropped, as
-    /// `f32::max` drops it in the scalar test.
+    /// Each running maximum is `if lo > t0 { lo } else { t0 }`, which is what
+    /// `maxps(lo, t0)` computes (and the running minimum `minps`): when `lo` is the
+    /// `0·∞ = NaN` of a ray in a slab's plane the comparison fails and the running value
+    /// stays, as `f32::max` drops a NaN in the scalar test.
     #[inline(always)]
-    fn entries(&self, n: &WideNode, tmin: f32, tmax: f32) -> (Vec4, u32) {
-        let mut t0 = Vec4::splat(tmin);
-        let mut t1 = Vec4::splat(tmax);
+    fn entries<const W: usize>(&self, n: &WideNode<W>, tmin: f32, tmax: f32) -> ([f32; W], u32) {
+        let mut t0 = [tmin; W];
+        let mut t1 = [tmax; W];
         for a in 0..3 {
             let near = self.near[a] & 1;
-            let lo = (n.bounds[near][a] - self.origin[a]) * self.inv_dir[a];
-            let hi = (n.bounds[near ^ 1][a] - self.origin[a]) * self.inv_dir[a] * FAR_SCALE;
-            t0 = lo.max(t0);
-            t1 = hi.min(t1);
+            let (o, inv) = (self.origin[a], self.inv_dir[a]);
+            let (lo_planes, hi_planes) = (&n.bounds[near][a], &n.bounds[near ^ 1][a]);
+            for i in 0..W {
+                let lo = (lo_planes[i] - o) * inv;
+                let hi = (hi_planes[i] - o) * inv * FAR_SCALE;
+                t0[i] = if lo > t0[i] { lo } else { t0[i] };
+                t1[i] = if hi < t1[i] { hi } else { t1[i] };
+            }
+        }
+        let mut mask = 0;
+        for i in 0..W {
+            mask |= u32::from(t0[i] <= t1[i]) << i;
         }
         let used = (1u32 << n.len) - 1;
-        (t0, t0.cmple(t1).bitmask() & used)
+        (t0, mask & used)
     }
 }
 
-impl<St: NodeStack> WideWalk<'_, St> {
+impl<St: NodeStack, const W: usize> WideWalk<'_, St, W> {
     /// The walk, entering the children a node's ray meets nearest first when `SORTED`,
     /// in lane order otherwise.
     #[inline(always)]
@@ -137,9 +145,9 @@ impl<St: NodeStack> WideWalk<'_, St> {
         if self.nodes.is_empty() {
             return ControlFlow::Continue(());
         }
-        let br = BoxRay4::new(pr);
-        let mut stack = St::with_depth((WIDTH - 1) * self.depth as usize);
-        let mut next = Entry::ROOT;
+        let br = BoxRay::new(pr);
+        let mut stack = St::with_depth((W - 1) * self.depth as usize);
+        let mut next = Entry::<W>::ROOT;
         loop {
             match next.target() {
                 Target::Leaf { node, lane } => {
@@ -163,7 +171,6 @@ impl<St: NodeStack> WideWalk<'_, St> {
                     }
                     let (t, mut mask) = br.entries(n, t_min, t_cull());
                     if mask != 0 {
-                        let t = t.to_array();
                         let entry = |lane: usize| {
                             if n.count[lane] > 0 {
                                 Entry::leaf(index, lane)
@@ -182,8 +189,8 @@ impl<St: NodeStack> WideWalk<'_, St> {
                             next = entry(first);
                             continue;
                         }
-                        // Hit lanes, nearest last, by insertion (at most four).
-                        let mut hits = [(Entry::ROOT, 0.0f32); WIDTH];
+                        // Hit lanes, nearest last, by insertion (at most `W`).
+                        let mut hits = [(Entry::<W>::ROOT, 0.0f32); W];
                         let mut k = 0;
                         while mask != 0 {
                             let lane = mask.trailing_zeros() as usize;
@@ -213,7 +220,7 @@ impl<St: NodeStack> WideWalk<'_, St> {
     }
 }
 
-impl<St: NodeStack> BvhWalk for WideWalk<'_, St> {
+impl<St: NodeStack, const W: usize> BvhWalk for WideWalk<'_, St, W> {
     #[inline(always)]
     fn walk<S: Stats>(
         &self,

@@ -1,47 +1,45 @@
-//! The 4-wide traversal form: the binary build tree collapsed into nodes of up to four
-//! children whose boxes are stored lane by lane, so each operation of the slab test runs
-//! on all four children at once (glam's `Vec4`, SSE on x86-64; `unsafe` is forbidden
-//! here, so no intrinsics), as in Embree's BVH4 and Wald, Benthin & Boulos (2008).
+//! The wide traversal forms: the binary build tree collapsed into nodes of up to `W`
+//! children (4 or 8) whose boxes are stored lane by lane, so each operation of the slab
+//! test runs on all children at once, as in Embree's BVH4 and BVH8 and Wald, Benthin &
+//! Boulos (2008). The lanes are plain arrays that the compiler vectorises: SSE for four
+//! lanes on any x86-64, one AVX register for eight when the walk runs under
+//! [`crate::simd::Simd`] (`unsafe` is forbidden here, so no intrinsics).
 //!
 //! The collapse keeps the binary tree's leaves and drops interior levels: a wide node
 //! starts from a binary node's two children and repeatedly opens the interior child of
-//! largest surface area (the one a random ray is likeliest to enter) until it holds four
-//! or only leaves remain. The four children of a node are written side by side, so a
+//! largest surface area (the one a random ray is likeliest to enter) until it holds `W`
+//! or only leaves remain. The children of a node are written side by side, so a
 //! subtree's nodes are contiguous, as in [`super::flatten`].
 
 use super::build::BuildTree;
 use super::node::BuildNode;
-use glam::Vec4;
 use raylab_geom::{Aabb, Vec3};
 
-/// Children per node.
-pub const WIDTH: usize = 4;
-
-/// One 4-wide node, 128 bytes aligned to 128 (two cache lines).
+/// One `W`-wide node, aligned to a cache line: 128 bytes for four lanes, 256 for eight.
 ///
 /// Lane `i < len` is child `i`: its box is `bounds[0][a][i]..bounds[1][a][i]` on axis `a`;
 /// a leaf when `count[i] > 0`, with primitives `prim_ids[child[i]..][..count[i]]`, an
 /// interior node at `child[i]` otherwise. Unused lanes hold empty boxes and are masked
 /// off by `len` as well.
 #[derive(Clone, Copy, Debug, PartialEq)]
-#[repr(C, align(128))]
-pub struct WideNode {
-    /// `bounds[0]` the lower and `bounds[1]` the upper corners, one `Vec4` per axis.
-    pub bounds: [[Vec4; 3]; 2],
+#[repr(C, align(64))]
+pub struct WideNode<const W: usize> {
+    /// `bounds[0]` the lower and `bounds[1]` the upper corners, one lane array per axis.
+    pub bounds: [[[f32; W]; 3]; 2],
     /// Leaf: first index into the primitive ids. Interior: node index.
-    pub child: [u32; WIDTH],
+    pub child: [u32; W],
     /// Primitives in a leaf lane; 0 for an interior lane.
-    pub count: [u8; WIDTH],
-    /// Lanes in use, 1 to 4 (only a root over one leaf has 1).
+    pub count: [u8; W],
+    /// Lanes in use, 1 to `W` (only a root over one leaf has 1).
     pub len: u8,
 }
 
-impl WideNode {
+impl<const W: usize> WideNode<W> {
     /// A node with no lanes in use.
     const EMPTY: Self = Self {
-        bounds: [[Vec4::INFINITY; 3], [Vec4::NEG_INFINITY; 3]],
-        child: [0; WIDTH],
-        count: [0; WIDTH],
+        bounds: [[[f32::INFINITY; W]; 3], [[f32::NEG_INFINITY; W]; 3]],
+        child: [0; W],
+        count: [0; W],
         len: 0,
     };
 
@@ -77,21 +75,21 @@ impl WideNode {
 
 /// The wide nodes (the root at 0) and how many lie on the longest root-to-leaf path.
 #[derive(Clone, Debug, Default)]
-pub struct Wide {
+pub struct Wide<const W: usize> {
     /// Nodes, the root first; empty for an empty tree.
-    pub nodes: Vec<WideNode>,
+    pub nodes: Vec<WideNode<W>>,
     /// Wide nodes on the longest path from the root to a leaf lane.
     pub depth: u32,
 }
 
 /// The children a wide node made from binary node `b` gets: its two children, with the
-/// largest interior one opened while fewer than four.
-fn gather(tree: &BuildTree, b: u32) -> Vec<u32> {
+/// largest interior one opened while fewer than `W`.
+fn gather<const W: usize>(tree: &BuildTree, b: u32) -> Vec<u32> {
     let mut lanes = match tree.nodes[b as usize] {
         BuildNode::Interior { left, right, .. } => vec![left, right],
         BuildNode::Leaf { .. } => return vec![b],
     };
-    while lanes.len() < WIDTH {
+    while lanes.len() < W {
         let widest = lanes
             .iter()
             .enumerate()
@@ -114,16 +112,17 @@ fn gather(tree: &BuildTree, b: u32) -> Vec<u32> {
     lanes
 }
 
-/// Collapses `tree` into wide nodes.
-pub fn collapse(tree: &BuildTree) -> Wide {
+/// Collapses `tree` into `W`-wide nodes.
+pub fn collapse<const W: usize>(tree: &BuildTree) -> Wide<W> {
     let mut nodes = Vec::new();
     let mut depth = 0;
     if tree.nodes.is_empty() {
         return Wide { nodes, depth };
     }
-    // Leaf lanes are named `node · WIDTH + lane` below bit 31 while traversing.
+    // Leaf lanes are named `node · W + lane` below bit 31 while traversing, and there are
+    // fewer wide nodes than binary ones.
     assert!(
-        tree.nodes.len() < 1 << 29,
+        tree.nodes.len() < (1 << 31) / W,
         "a BVH of more than 2^29 nodes is beyond the wide form"
     );
     nodes.push(WideNode::EMPTY);
@@ -131,7 +130,7 @@ pub fn collapse(tree: &BuildTree) -> Wide {
     let mut work = vec![(0u32, 0usize, 1u32)];
     while let Some((b, here, d)) = work.pop() {
         depth = depth.max(d);
-        let lanes = gather(tree, b);
+        let lanes = gather::<W>(tree, b);
         let mut node = WideNode::EMPTY;
         node.len = lanes.len() as u8;
         // Interior lanes get consecutive slots, so siblings are neighbours in memory.
@@ -168,11 +167,15 @@ mod tests {
     use super::*;
 
     #[test]
-    fn wide_node_is_two_cache_lines() {
-        assert_eq!(std::mem::size_of::<WideNode>(), 128);
-        assert_eq!(std::mem::align_of::<WideNode>(), 128);
-        assert_eq!(std::mem::offset_of!(WideNode, child), 96);
-        assert_eq!(std::mem::offset_of!(WideNode, count), 112);
-        assert_eq!(std::mem::offset_of!(WideNode, len), 116);
+    fn wide_nodes_fill_whole_cache_lines() {
+        assert_eq!(std::mem::size_of::<WideNode<4>>(), 128);
+        assert_eq!(std::mem::offset_of!(WideNode<4>, child), 96);
+        assert_eq!(std::mem::offset_of!(WideNode<4>, count), 112);
+        assert_eq!(std::mem::offset_of!(WideNode<4>, len), 116);
+        assert_eq!(std::mem::size_of::<WideNode<8>>(), 256);
+        assert_eq!(std::mem::offset_of!(WideNode<8>, child), 192);
+        assert_eq!(std::mem::offset_of!(WideNode<8>, count), 224);
+        assert_eq!(std::mem::offset_of!(WideNode<8>, len), 232);
+        assert_eq!(std::mem::align_of::<WideNode<8>>(), 64);
     }
 }

@@ -140,6 +140,7 @@ impl Accelerator for Grid<'_> {
                 + 4 * (self.offsets.len() + self.ids.len() + planes)) as u64,
             build_time: Duration::ZERO,
             sah_cost: None,
+            isa: None,
         }
     }
 }

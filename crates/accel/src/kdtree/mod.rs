@@ -170,6 +170,7 @@ impl<'p> KdTree<'p> {
                 bytes,
                 build_time: Duration::ZERO,
                 sah_cost: Some(sah_cost),
+                isa: None,
             },
         }
     }

@@ -183,6 +183,7 @@ impl Accelerator for ObvhsBvh2<'_> {
             return BuildInfo {
                 bytes: std::mem::size_of::<Self>() as u64,
                 sah_cost: None,
+                isa: None,
                 ..BuildInfo::default()
             };
         };
@@ -202,6 +203,7 @@ impl Accelerator for ObvhsBvh2<'_> {
                 + self.common.groups_bytes()) as u64,
             build_time: Duration::ZERO,
             sah_cost: Some(sah),
+            isa: None,
         }
     }
 

@@ -244,6 +244,7 @@ impl Accelerator for ObvhsCwbvh<'_> {
             return BuildInfo {
                 bytes: std::mem::size_of::<Self>() as u64,
                 sah_cost: None,
+                isa: None,
                 ..BuildInfo::default()
             };
         };
@@ -261,6 +262,7 @@ impl Accelerator for ObvhsCwbvh<'_> {
                 + self.common.groups_bytes()) as u64,
             build_time: Duration::ZERO,
             sah_cost: Some(sah),
+            isa: None,
         }
     }
 }

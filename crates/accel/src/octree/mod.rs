@@ -149,6 +149,7 @@ impl Accelerator for Octree<'_> {
                 + 4 * self.ids.len()) as u64,
             build_time: Duration::ZERO,
             sah_cost: Some(self.sah_cost),
+            isa: None,
         }
     }
 }
