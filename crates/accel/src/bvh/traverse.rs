@@ -1,6 +1,6 @@
 //! The three queries: ordered depth-first traversal with an explicit stack, over either
 //! traversal form. The queries' leaf logic is written once, over the [`BvhWalk`] trait; the
-//! binary walk is here and the 4-wide one in `traverse_wide`.
+//! binary walk is here and the wide ones in `traverse_wide`.
 //!
 //! At an interior node of the binary form both children's boxes are tested (so a missed
 //! child is never pushed, and a pushed one carries its entry distance for culling when
@@ -238,32 +238,43 @@ impl<'a> Leaf<'a> {
     }
 }
 
+/// What a query does with the leaves a walk visits, and how far it still looks.
+///
+/// A trait rather than two closures so that both are `#[inline(always)]`: a query runs
+/// under an instruction set only as far as its code is inlined into the walk
+/// ([`crate::simd`]), and the compiler did not inline the leaf closure, which holds the
+/// triangle kernel.
+pub(super) trait Visitor<S> {
+    /// The culling distance: a node that starts beyond it is skipped. It may shrink as
+    /// leaves are visited.
+    fn t_cull(&self) -> f32;
+    /// Tests a visited leaf's primitives; a break ends the walk.
+    fn leaf(&mut self, leaf: Leaf<'_>, stats: &mut S) -> ControlFlow<()>;
+}
+
 /// A traversal form: visits, depth first and near child first, every leaf whose box
-/// meets `(t_min, t_cull())`, where `t_cull` may shrink as leaves are processed; stops
-/// when `leaf` breaks.
+/// meets `(t_min, visitor.t_cull())`; stops when the visitor breaks.
 pub(super) trait BvhWalk {
-    /// Calls `leaf` with each visited leaf's primitive ids.
-    fn walk<S: Stats>(
+    /// Hands each visited leaf to `visitor`.
+    fn walk<S: Stats, V: Visitor<S>>(
         &self,
         pr: &PreparedRay,
         stats: &mut S,
         t_min: f32,
-        t_cull: impl FnMut() -> f32,
-        leaf: impl FnMut(Leaf<'_>, &mut S) -> ControlFlow<()>,
+        visitor: &mut V,
     ) -> ControlFlow<()>;
 
     /// [`BvhWalk::walk`] in any order, for queries whose culling distance never shrinks
     /// (every hit, any hit): a form may then skip ordering the children it enters.
     #[inline(always)]
-    fn walk_unordered<S: Stats>(
+    fn walk_unordered<S: Stats, V: Visitor<S>>(
         &self,
         pr: &PreparedRay,
         stats: &mut S,
         t_min: f32,
-        t_max: f32,
-        leaf: impl FnMut(Leaf<'_>, &mut S) -> ControlFlow<()>,
+        visitor: &mut V,
     ) -> ControlFlow<()> {
-        self.walk(pr, stats, t_min, || t_max, leaf)
+        self.walk(pr, stats, t_min, visitor)
     }
 }
 
@@ -279,13 +290,12 @@ pub(super) struct BinaryWalk<'a, St> {
 
 impl<St: NodeStack> BvhWalk for BinaryWalk<'_, St> {
     #[inline(always)]
-    fn walk<S: Stats>(
+    fn walk<S: Stats, V: Visitor<S>>(
         &self,
         pr: &PreparedRay,
         stats: &mut S,
         t_min: f32,
-        mut t_cull: impl FnMut() -> f32,
-        mut leaf: impl FnMut(Leaf<'_>, &mut S) -> ControlFlow<()>,
+        visitor: &mut V,
     ) -> ControlFlow<()> {
         let bvh = self;
         let pairs = bvh.pairs;
@@ -295,7 +305,7 @@ impl<St: NodeStack> BvhWalk for BinaryWalk<'_, St> {
         let br = BoxRay::new(pr);
         let neg = pr.boxes.neg();
         stats.box_tested();
-        if br.entry(&root.bounds, t_min, t_cull()).is_none() {
+        if br.entry(&root.bounds, t_min, visitor.t_cull()).is_none() {
             return ControlFlow::Continue(());
         }
         let mut stack = St::with_depth(bvh.depth as usize);
@@ -306,7 +316,7 @@ impl<St: NodeStack> BvhWalk for BinaryWalk<'_, St> {
             if node.is_leaf() {
                 stats.leaf_visited();
                 let start = node.offset as usize;
-                leaf(
+                visitor.leaf(
                     Leaf::by_id(&bvh.prim_ids[start..start + node.count as usize]),
                     stats,
                 )?;
@@ -317,7 +327,7 @@ impl<St: NodeStack> BvhWalk for BinaryWalk<'_, St> {
                 // along the split axis.
                 let near_slot = usize::from(neg[node.axis as usize]);
                 let (near, far) = (first + near_slot, first + (1 - near_slot));
-                let t_max = t_cull();
+                let t_max = visitor.t_cull();
                 stats.box_tested();
                 stats.box_tested();
                 let t_near = br.entry(&pair[near_slot].bounds, t_min, t_max);
@@ -339,7 +349,7 @@ impl<St: NodeStack> BvhWalk for BinaryWalk<'_, St> {
                     (None, None) => {}
                 }
             }
-            match stack.pop_within(&mut t_cull) {
+            match stack.pop_within(|| visitor.t_cull()) {
                 Some(next) => index = next as usize,
                 None => return ControlFlow::Continue(()),
             }
@@ -357,25 +367,40 @@ pub(super) fn closest<S: Stats, W: BvhWalk>(
 ) -> Option<Hit> {
     let pr = PreparedRay::new(ray);
     let (t_min, t_max) = widen(ray.tmin, ray.tmax);
-    let best = std::cell::Cell::new(None::<Hit>);
-    let cull = std::cell::Cell::new(t_max);
-    let _ = form.walk(
-        &pr,
-        stats,
-        t_min,
-        || cull.get(),
-        |leaf, stats| {
-            leaf.intersect(prims, &pr, stats, |h| {
-                let mut b = best.get();
-                Hit::keep_closest(&mut b, h);
-                best.set(b);
-                // keep_closest leaves the least t in `best`.
-                cull.set(cull.get().min(widen(0.0, h.t).1));
-                ControlFlow::Continue(())
-            })
-        },
-    );
-    best.get()
+    let mut visitor = Nearest {
+        prims,
+        pr: &pr,
+        best: None,
+        cull: t_max,
+    };
+    let _ = form.walk(&pr, stats, t_min, &mut visitor);
+    visitor.best
+}
+
+/// [`closest`]'s visitor: the best hit so far, and the culling distance it gives.
+struct Nearest<'a> {
+    prims: &'a PrimitiveSet,
+    pr: &'a PreparedRay,
+    best: Option<Hit>,
+    cull: f32,
+}
+
+impl<S: Stats> Visitor<S> for Nearest<'_> {
+    #[inline(always)]
+    fn t_cull(&self) -> f32 {
+        self.cull
+    }
+
+    #[inline(always)]
+    fn leaf(&mut self, leaf: Leaf<'_>, stats: &mut S) -> ControlFlow<()> {
+        let (best, cull) = (&mut self.best, &mut self.cull);
+        leaf.intersect(self.prims, self.pr, stats, |h| {
+            Hit::keep_closest(best, h);
+            // keep_closest leaves the least t in `best`.
+            *cull = cull.min(widen(0.0, h.t).1);
+            ControlFlow::Continue(())
+        })
+    }
 }
 
 /// Every hit, until `f` breaks.
@@ -385,11 +410,35 @@ pub(super) fn each<S: Stats, W: BvhWalk, F: FnMut(Hit) -> ControlFlow<()>>(
     form: &W,
     ray: &Ray,
     stats: &mut S,
-    mut f: F,
+    f: F,
 ) -> ControlFlow<()> {
     let pr = PreparedRay::new(ray);
     let (t_min, t_max) = widen(ray.tmin, ray.tmax);
-    form.walk_unordered(&pr, stats, t_min, t_max, |leaf, stats| {
-        leaf.intersect(prims, &pr, stats, &mut f)
-    })
+    let mut visitor = Every {
+        prims,
+        pr: &pr,
+        t_max,
+        f,
+    };
+    form.walk_unordered(&pr, stats, t_min, &mut visitor)
+}
+
+/// [`each`]'s visitor: every hit to `f`, the culling distance fixed.
+struct Every<'a, F> {
+    prims: &'a PrimitiveSet,
+    pr: &'a PreparedRay,
+    t_max: f32,
+    f: F,
+}
+
+impl<S: Stats, F: FnMut(Hit) -> ControlFlow<()>> Visitor<S> for Every<'_, F> {
+    #[inline(always)]
+    fn t_cull(&self) -> f32 {
+        self.t_max
+    }
+
+    #[inline(always)]
+    fn leaf(&mut self, leaf: Leaf<'_>, stats: &mut S) -> ControlFlow<()> {
+        leaf.intersect(self.prims, self.pr, stats, &mut self.f)
+    }
 }

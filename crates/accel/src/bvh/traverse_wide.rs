@@ -13,7 +13,7 @@
 //! `(W - 1) · depth` entries: it is sized from the depth as in the binary walk.
 
 use super::blocks::Blocks;
-use super::traverse::{BvhWalk, Leaf, NodeStack};
+use super::traverse::{BvhWalk, Leaf, NodeStack, Visitor};
 use super::wide::WideNode;
 use crate::prims::PreparedRay;
 use crate::stats::Stats;
@@ -134,13 +134,12 @@ impl<St: NodeStack, const W: usize> WideWalk<'_, St, W> {
     /// The walk, entering the children a node's ray meets nearest first when `SORTED`,
     /// in lane order otherwise.
     #[inline(always)]
-    fn walk_in<S: Stats, const SORTED: bool>(
+    fn walk_in<S: Stats, V: Visitor<S>, const SORTED: bool>(
         &self,
         pr: &PreparedRay,
         stats: &mut S,
         t_min: f32,
-        mut t_cull: impl FnMut() -> f32,
-        mut leaf: impl FnMut(Leaf<'_>, &mut S) -> ControlFlow<()>,
+        visitor: &mut V,
     ) -> ControlFlow<()> {
         if self.nodes.is_empty() {
             return ControlFlow::Continue(());
@@ -155,7 +154,7 @@ impl<St: NodeStack, const W: usize> WideWalk<'_, St, W> {
                     let start = n.child[lane] as usize;
                     stats.node_visited();
                     stats.leaf_visited();
-                    leaf(
+                    visitor.leaf(
                         Leaf {
                             ids: &self.prim_ids[start..][..n.count[lane] as usize],
                             blocks: Some((&self.blocks.blocks, start)),
@@ -169,7 +168,7 @@ impl<St: NodeStack, const W: usize> WideWalk<'_, St, W> {
                     for _ in 0..n.len {
                         stats.box_tested();
                     }
-                    let (t, mut mask) = br.entries(n, t_min, t_cull());
+                    let (t, mut mask) = br.entries(n, t_min, visitor.t_cull());
                     if mask != 0 {
                         let entry = |lane: usize| {
                             if n.count[lane] > 0 {
@@ -212,7 +211,7 @@ impl<St: NodeStack, const W: usize> WideWalk<'_, St, W> {
                     }
                 }
             }
-            match stack.pop_within(&mut t_cull) {
+            match stack.pop_within(|| visitor.t_cull()) {
                 Some(packed) => next = Entry(packed),
                 None => return ControlFlow::Continue(()),
             }
@@ -222,15 +221,14 @@ impl<St: NodeStack, const W: usize> WideWalk<'_, St, W> {
 
 impl<St: NodeStack, const W: usize> BvhWalk for WideWalk<'_, St, W> {
     #[inline(always)]
-    fn walk<S: Stats>(
+    fn walk<S: Stats, V: Visitor<S>>(
         &self,
         pr: &PreparedRay,
         stats: &mut S,
         t_min: f32,
-        t_cull: impl FnMut() -> f32,
-        leaf: impl FnMut(Leaf<'_>, &mut S) -> ControlFlow<()>,
+        visitor: &mut V,
     ) -> ControlFlow<()> {
-        self.walk_in::<S, true>(pr, stats, t_min, t_cull, leaf)
+        self.walk_in::<S, V, true>(pr, stats, t_min, visitor)
     }
 
     /// The children a node's ray meets are entered in lane order, unsorted: with a fixed
@@ -238,14 +236,13 @@ impl<St: NodeStack, const W: usize> BvhWalk for WideWalk<'_, St, W> {
     /// visited, and shadow rays, which stop at the first hit, gain nothing from sorting
     /// that pays for itself (Embree's and tinybvh's occlusion walks do the same).
     #[inline(always)]
-    fn walk_unordered<S: Stats>(
+    fn walk_unordered<S: Stats, V: Visitor<S>>(
         &self,
         pr: &PreparedRay,
         stats: &mut S,
         t_min: f32,
-        t_max: f32,
-        leaf: impl FnMut(Leaf<'_>, &mut S) -> ControlFlow<()>,
+        visitor: &mut V,
     ) -> ControlFlow<()> {
-        self.walk_in::<S, false>(pr, stats, t_min, || t_max, leaf)
+        self.walk_in::<S, V, false>(pr, stats, t_min, visitor)
     }
 }
