@@ -397,7 +397,7 @@ pub const BUILTIN: &[Entry] = &[
     },
     Entry {
         name: "bvh",
-        summary: "our BVH: a binary SAH build traversed as 4-wide nodes, 8-wide (width=8) or pbrt-v4's binary nodes (width=2), on the widest instruction set the CPU has (isa=)",
+        summary: "our BVH: a binary SAH build traversed as 4-wide nodes, 8-wide (width=8) or pbrt-v4's binary nodes (width=2), exact or quantized to 8 bits (quantized=on), on the widest instruction set the CPU has (isa=)",
         params: &[
             ParamSpec {
                 key: "builder",
@@ -435,8 +435,14 @@ pub const BUILTIN: &[Entry] = &[
                 kind: ParamKind::Choice(&BvhConfig::ISA_NAMES),
                 only_when: None,
             },
+            ParamSpec {
+                key: "quantized",
+                default: ParamValue::Choice("off"),
+                kind: ParamKind::Choice(&["off", "on"]),
+                only_when: None,
+            },
         ],
-        forms: &["width=2", "width=8"],
+        forms: &["width=2", "width=8", "quantized=on", "width=8,quantized=on"],
         in_all: true,
         own_kernels: true,
         build: |c, prims| {
@@ -455,6 +461,7 @@ pub const BUILTIN: &[Entry] = &[
                 leaf: c.int("leaf") as u32,
                 width: c.choice("width").parse().expect("a registered width"),
                 isa: BvhConfig::isa_named(c.choice("isa")),
+                quantized: c.choice("quantized") == "on",
             };
             Bvh::try_build(prims, config).map(AnyAccel::Bvh)
         },
@@ -582,14 +589,14 @@ mod tests {
             }
         }
         let forms = AccelConfig::all_forms();
-        assert_eq!(forms.len(), AccelConfig::all().len() + 2);
+        assert_eq!(forms.len(), AccelConfig::all().len() + 4);
         assert_eq!(
-            forms[forms.len() - 2].label(),
-            "bvh:builder=binned,bins=16,leaf=4,width=2,isa=auto"
+            forms[forms.len() - 4].label(),
+            "bvh:builder=binned,bins=16,leaf=4,width=2,isa=auto,quantized=off"
         );
         assert_eq!(
             forms[forms.len() - 1].label(),
-            "bvh:builder=binned,bins=16,leaf=4,width=8,isa=auto"
+            "bvh:builder=binned,bins=16,leaf=4,width=8,isa=auto,quantized=on"
         );
     }
 
@@ -636,10 +643,13 @@ mod tests {
         let c = AccelConfig::parse("bvh:bins=32,leaf=2").unwrap();
         assert_eq!(
             c.label(),
-            "bvh:builder=binned,bins=32,leaf=2,width=4,isa=auto"
+            "bvh:builder=binned,bins=32,leaf=2,width=4,isa=auto,quantized=off"
         );
         let c = AccelConfig::parse("bvh:builder=sweep,width=2,isa=avx2").unwrap();
-        assert_eq!(c.params_string(), "builder=sweep,leaf=4,width=2,isa=avx2");
+        assert_eq!(
+            c.params_string(),
+            "builder=sweep,leaf=4,width=2,isa=avx2,quantized=off"
+        );
         assert_eq!(
             AccelConfig::parse("obvhs-cwbvh").unwrap().label(),
             "obvhs-cwbvh:preset=medium"
@@ -681,8 +691,16 @@ mod tests {
         let e = AccelConfig::parse("bvh:lef=2").unwrap_err().to_string();
         assert_eq!(
             e,
-            "bvh: unknown parameter 'lef' (valid: builder, bins, leaf, width, isa)"
+            "bvh: unknown parameter 'lef' (valid: builder, bins, leaf, width, isa, quantized)"
         );
+    }
+
+    #[test]
+    fn quantized_binary_nodes_are_a_build_error() {
+        let prims = PrimitiveSet::new(vec![], vec![]).unwrap();
+        let c = AccelConfig::parse("bvh:width=2,quantized=on").unwrap();
+        let e = AnyAccel::build(&c, &prims).unwrap_err().to_string();
+        assert!(e.contains("quantized") && e.contains("width=4 or 8"), "{e}");
     }
 
     #[test]

@@ -18,6 +18,7 @@ mod build_binned;
 mod build_sweep;
 pub mod flatten;
 pub mod node;
+pub mod quantized;
 mod traverse;
 mod traverse_wide;
 pub mod wide;
@@ -29,13 +30,14 @@ use crate::simd::{Isa, Job, Simd};
 use crate::stats::Stats;
 use blocks::Blocks;
 use node::{LinearNode, NodePair};
+use quantized::QuantNode;
 use raylab_geom::{Hit, Ray};
 use std::marker::PhantomData;
 use std::ops::ControlFlow;
 use std::time::Duration;
 use traverse::{ARRAY_STACK, ArrayStack, BinaryWalk, VecStack};
 use traverse_wide::WideWalk;
-use wide::WideNode;
+use wide::{LaneNode, WideNode};
 
 /// How each node's primitives are divided between its two children.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -97,6 +99,8 @@ pub struct BvhConfig {
     pub width: u32,
     /// Instruction set the queries run with; `None` for the widest this CPU has.
     pub isa: Option<Isa>,
+    /// Wide nodes with 8-bit child planes ([`quantized`]); only for widths 4 and 8.
+    pub quantized: bool,
 }
 
 impl BvhConfig {
@@ -149,6 +153,7 @@ impl Default for BvhConfig {
             leaf: Self::DEFAULT_LEAF,
             width: Self::DEFAULT_WIDTH,
             isa: None,
+            quantized: false,
         }
     }
 }
@@ -160,23 +165,27 @@ enum Form {
     /// at `offset` and `offset + 1`); `depth` is that of the deepest leaf, the root at 0.
     Binary { pairs: Vec<NodePair>, depth: u32 },
     /// 4-wide nodes.
-    Wide4(WideForm<4>),
+    Wide4(WideForm<WideNode<4>, 4>),
     /// 8-wide nodes.
-    Wide8(WideForm<8>),
+    Wide8(WideForm<WideNode<8>, 8>),
+    /// Quantized 4-wide nodes.
+    Quant4(WideForm<QuantNode<4>, 4>),
+    /// Quantized 8-wide nodes.
+    Quant8(WideForm<QuantNode<8>, 8>),
 }
 
-/// A wide traversal form.
+/// A wide traversal form of nodes `N`.
 #[derive(Clone, Debug)]
-struct WideForm<const W: usize> {
+struct WideForm<N, const W: usize> {
     /// Nodes, the root first.
-    nodes: Vec<WideNode<W>>,
+    nodes: Vec<N>,
     /// Wide nodes on the longest path.
     depth: u32,
     /// The leaves' triangles in blocks, in id-list order.
     blocks: Blocks,
 }
 
-impl<const W: usize> WideForm<W> {
+impl<const W: usize> WideForm<WideNode<W>, W> {
     fn new(tree: &build::BuildTree, prims: &PrimitiveSet) -> Self {
         let wide = wide::collapse::<W>(tree);
         Self {
@@ -186,12 +195,28 @@ impl<const W: usize> WideForm<W> {
         }
     }
 
+    /// The same tree with every node quantized.
+    fn quantized(self) -> WideForm<QuantNode<W>, W> {
+        WideForm {
+            nodes: self.nodes.iter().map(QuantNode::new).collect(),
+            depth: self.depth,
+            blocks: self.blocks,
+        }
+    }
+}
+
+impl<N: LaneNode<W>, const W: usize> WideForm<N, W> {
     /// Interior nodes and leaf lanes.
     fn node_counts(&self) -> (u64, u64) {
         let leaves = self
             .nodes
             .iter()
-            .map(|n| n.count[..n.len as usize].iter().filter(|&&c| c > 0).count())
+            .map(|n| {
+                n.count()[..n.lanes() as usize]
+                    .iter()
+                    .filter(|&&c| c > 0)
+                    .count()
+            })
             .sum::<usize>();
         (self.nodes.len() as u64, leaves as u64)
     }
@@ -205,14 +230,14 @@ impl<const W: usize> WideForm<W> {
         let root = self.nodes.first()?.bounds();
         let interior = self.nodes.iter().map(|n| SahNode::Interior {
             area: n.bounds().surface_area() as f64,
-            boxes: u32::from(n.len),
+            boxes: u32::from(n.lanes()),
         });
         let leaves = self.nodes.iter().flat_map(|n| {
-            (0..n.len as usize)
-                .filter(|&i| n.count[i] > 0)
+            (0..n.lanes() as usize)
+                .filter(|&i| n.count()[i] > 0)
                 .map(|i| SahNode::Leaf {
                     area: n.lane_bounds(i).surface_area() as f64,
-                    prims: n.count[i] as usize,
+                    prims: n.count()[i] as usize,
                 })
         });
         Some(tree_cost(
@@ -227,7 +252,7 @@ impl<const W: usize> WideForm<W> {
     fn with_walk<R>(&self, prim_ids: &[u32], run: impl WalkUser<R>) -> R {
         let (nodes, blocks, depth) = (self.nodes.as_slice(), &self.blocks, self.depth);
         if (W - 1) * depth as usize <= ARRAY_STACK {
-            run.run(&WideWalk::<ArrayStack, W> {
+            run.run(&WideWalk::<ArrayStack, N, W> {
                 nodes,
                 prim_ids,
                 blocks,
@@ -235,7 +260,7 @@ impl<const W: usize> WideForm<W> {
                 stack: PhantomData,
             })
         } else {
-            run.run(&WideWalk::<VecStack, W> {
+            run.run(&WideWalk::<VecStack, N, W> {
                 nodes,
                 prim_ids,
                 blocks,
@@ -275,13 +300,16 @@ impl<'p> Bvh<'p> {
         };
         let tree = build::build(prims, &config);
         let form = match config.width {
-            2 => {
+            2 if !config.quantized => {
                 let flat = flatten::flatten(&tree);
                 Form::Binary {
                     pairs: flat.pairs,
                     depth: flat.depth,
                 }
             }
+            2 => return Err("quantized=on: quantized nodes are wide (width=4 or 8)".into()),
+            4 if config.quantized => Form::Quant4(WideForm::new(&tree, prims).quantized()),
+            8 if config.quantized => Form::Quant8(WideForm::new(&tree, prims).quantized()),
             4 => Form::Wide4(WideForm::new(&tree, prims)),
             8 => Form::Wide8(WideForm::new(&tree, prims)),
             w => return Err(format!("width={w}: not one of 2, 4, 8")),
@@ -314,7 +342,7 @@ impl<'p> Bvh<'p> {
     pub fn pairs(&self) -> &[NodePair] {
         match &self.form {
             Form::Binary { pairs, .. } => pairs,
-            Form::Wide4(_) | Form::Wide8(_) => &[],
+            Form::Wide4(_) | Form::Wide8(_) | Form::Quant4(_) | Form::Quant8(_) => &[],
         }
     }
 
@@ -322,7 +350,7 @@ impl<'p> Bvh<'p> {
     pub fn wide4_nodes(&self) -> &[WideNode<4>] {
         match &self.form {
             Form::Wide4(f) => &f.nodes,
-            Form::Binary { .. } | Form::Wide8(_) => &[],
+            _ => &[],
         }
     }
 
@@ -330,7 +358,7 @@ impl<'p> Bvh<'p> {
     pub fn wide8_nodes(&self) -> &[WideNode<8>] {
         match &self.form {
             Form::Wide8(f) => &f.nodes,
-            Form::Binary { .. } | Form::Wide4(_) => &[],
+            _ => &[],
         }
     }
 
@@ -339,6 +367,8 @@ impl<'p> Bvh<'p> {
         match &self.form {
             Form::Wide4(f) => Some(&f.blocks),
             Form::Wide8(f) => Some(&f.blocks),
+            Form::Quant4(f) => Some(&f.blocks),
+            Form::Quant8(f) => Some(&f.blocks),
             Form::Binary { .. } => None,
         }
     }
@@ -371,6 +401,8 @@ impl<'p> Bvh<'p> {
             Form::Binary { depth, .. } => *depth,
             Form::Wide4(f) => f.depth,
             Form::Wide8(f) => f.depth,
+            Form::Quant4(f) => f.depth,
+            Form::Quant8(f) => f.depth,
         }
     }
 
@@ -383,6 +415,8 @@ impl<'p> Bvh<'p> {
             }
             Form::Wide4(f) => f.node_counts(),
             Form::Wide8(f) => f.node_counts(),
+            Form::Quant4(f) => f.node_counts(),
+            Form::Quant8(f) => f.node_counts(),
         }
     }
 
@@ -412,6 +446,8 @@ impl<'p> Bvh<'p> {
             }
             Form::Wide4(f) => f.sah_cost(),
             Form::Wide8(f) => f.sah_cost(),
+            Form::Quant4(f) => f.sah_cost(),
+            Form::Quant8(f) => f.sah_cost(),
         }
     }
 
@@ -461,6 +497,8 @@ impl<U: WalkUser<R>, R> Job for Query<'_, '_, U, R> {
             }
             Form::Wide4(f) => f.with_walk(prim_ids, run),
             Form::Wide8(f) => f.with_walk(prim_ids, run),
+            Form::Quant4(f) => f.with_walk(prim_ids, run),
+            Form::Quant8(f) => f.with_walk(prim_ids, run),
         }
     }
 }
@@ -541,6 +579,8 @@ impl Accelerator for Bvh<'_> {
                     Form::Binary { .. } => 0,
                     Form::Wide4(f) => f.bytes(),
                     Form::Wide8(f) => f.bytes(),
+                    Form::Quant4(f) => f.bytes(),
+                    Form::Quant8(f) => f.bytes(),
                 }
                 + std::mem::size_of_val(self.prim_ids.as_slice())) as u64,
             build_time: Duration::ZERO,

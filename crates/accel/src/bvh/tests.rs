@@ -8,13 +8,19 @@ fn configs() -> Vec<BvhConfig> {
     for builder in BvhBuilder::ALL {
         for leaf in [1, 4] {
             for width in BvhConfig::WIDTHS {
-                out.push(BvhConfig {
-                    builder,
-                    bins: 8,
-                    leaf,
-                    width,
-                    isa: None,
-                });
+                for quantized in [false, true] {
+                    if quantized && width == 2 {
+                        continue;
+                    }
+                    out.push(BvhConfig {
+                        builder,
+                        bins: 8,
+                        leaf,
+                        width,
+                        isa: None,
+                        quantized,
+                    });
+                }
             }
         }
     }
@@ -59,17 +65,40 @@ fn check_structure(bvh: &Bvh<'_>) {
                 }
             }
         }
-        Form::Wide4(f) => check_wide(&f.nodes, &mut leaf),
-        Form::Wide8(f) => check_wide(&f.nodes, &mut leaf),
+        Form::Wide4(f) => check_wide(bvh, &f.nodes, true, &mut leaf),
+        Form::Wide8(f) => check_wide(bvh, &f.nodes, true, &mut leaf),
+        Form::Quant4(f) => check_wide(bvh, &f.nodes, false, &mut leaf),
+        Form::Quant8(f) => check_wide(bvh, &f.nodes, false, &mut leaf),
     }
     assert_eq!(seen, n);
     assert_eq!(deepest, bvh.depth());
 }
 
 /// The wide form's part of [`check_structure`]: every node reached once, lanes in use
-/// between 1 and `W`, each lane's box its child's, unused lanes empty.
-fn check_wide<const W: usize>(nodes: &[WideNode<W>], leaf: &mut impl FnMut(Aabb, u32, usize, u32)) {
+/// between 1 and `W`, and each lane's box holding everything below it: exactly its
+/// child's box (and unused lanes empty) when `exact`, else (quantized) at least the
+/// primitives' bounds.
+fn check_wide<N: LaneNode<W>, const W: usize>(
+    bvh: &Bvh<'_>,
+    nodes: &[N],
+    exact: bool,
+    leaf: &mut impl FnMut(Aabb, u32, usize, u32),
+) {
     let mut reached = vec![false; nodes.len()];
+    // The primitives' bounds below node `i`.
+    fn below<N: LaneNode<W>, const W: usize>(bvh: &Bvh<'_>, nodes: &[N], i: usize) -> Aabb {
+        let n = &nodes[i];
+        (0..n.lanes() as usize).fold(Aabb::EMPTY, |b, lane| {
+            let (child, count) = (n.child()[lane], n.count()[lane] as usize);
+            b.union(if count > 0 {
+                bvh.prim_ids[child as usize..][..count]
+                    .iter()
+                    .fold(Aabb::EMPTY, |b, &id| b.union(bvh.prims.prim_bounds(id)))
+            } else {
+                below(bvh, nodes, child as usize)
+            })
+        })
+    }
     let mut work = if nodes.is_empty() {
         vec![]
     } else {
@@ -78,21 +107,28 @@ fn check_wide<const W: usize>(nodes: &[WideNode<W>], leaf: &mut impl FnMut(Aabb,
     while let Some((i, d)) = work.pop() {
         let node = &nodes[i];
         assert!(!std::mem::replace(&mut reached[i], true), "node {i} twice");
-        assert!((1..=W as u8).contains(&node.len));
+        assert!((1..=W as u8).contains(&node.lanes()));
         // Only a root over one leaf has a single lane.
-        assert!(node.len > 1 || (i == 0 && node.count[0] > 0));
-        for lane in 0..node.len as usize {
+        assert!(node.lanes() > 1 || (i == 0 && node.count()[0] > 0));
+        for lane in 0..node.lanes() as usize {
             let b = node.lane_bounds(lane);
-            if node.count[lane] > 0 {
-                leaf(b, node.child[lane], node.count[lane] as usize, d + 1);
+            let (child, count) = (node.child()[lane], node.count()[lane] as usize);
+            if count > 0 {
+                leaf(b, child, count, d + 1);
             } else {
-                let c = node.child[lane] as usize;
-                assert_eq!(b, nodes[c].bounds(), "a lane's box is its child's");
+                let c = child as usize;
+                let inner = below(bvh, nodes, c);
+                assert_eq!(b.union(inner), b, "a lane's box holds its subtree");
+                if exact {
+                    assert_eq!(b, nodes[c].bounds(), "a lane's box is its child's");
+                }
                 work.push((c, d + 1));
             }
         }
-        for lane in node.len as usize..W {
-            assert!(node.lane_bounds(lane).is_empty());
+        // A quantized unused lane's planes are inverted on the grid, which a flat node's
+        // zero spacing can round to a point: it is masked off by `len` either way.
+        for lane in node.lanes() as usize..W {
+            assert!(!exact || node.lane_bounds(lane).is_empty());
         }
     }
     assert!(reached.iter().all(|&r| r), "every node reachable");
@@ -106,10 +142,11 @@ fn every_form_matches_naive_under_every_instruction_set_of_this_cpu() {
     for (name, prims) in &scenes {
         let rays = rays_for(prims, 300, 5);
         for isa in crate::simd::Isa::available() {
-            for width in BvhConfig::WIDTHS {
+            for (width, quantized) in [(2, false), (4, false), (8, false), (4, true), (8, true)] {
                 let config = BvhConfig {
                     width,
                     isa: Some(isa),
+                    quantized,
                     ..BvhConfig::default()
                 };
                 let bvh = Bvh::build(prims, config);
@@ -172,6 +209,7 @@ fn deep_trees_use_a_stack_sized_from_their_depth() {
                 leaf,
                 width,
                 isa: None,
+                quantized: false,
             },
         );
         // A W-wide walk pushes up to W - 1 entries per level.
@@ -373,4 +411,45 @@ fn parallel_builds_are_the_same_tree_on_any_number_of_threads() {
     let bvh = Bvh::build(&scenes[0].1, BvhConfig::default());
     check_structure(&bvh);
     assert_matches_naive("soup, parallel", &bvh, &rays_for(&scenes[0].1, 100, 6));
+}
+
+#[test]
+fn quantized_forms_keep_the_leaves_in_half_the_node_memory_and_test_more_boxes() {
+    let prims = PrimitiveSet::new(soup(2000, 0.05, 12), vec![]).unwrap();
+    let rays = rays_for(&prims, 200, 6);
+    for width in [4, 8] {
+        let exact = Bvh::build(
+            &prims,
+            BvhConfig {
+                width,
+                ..BvhConfig::default()
+            },
+        );
+        let quantized = Bvh::build(
+            &prims,
+            BvhConfig {
+                width,
+                quantized: true,
+                ..BvhConfig::default()
+            },
+        );
+        let (e, q) = (exact.info(), quantized.info());
+        assert_eq!((e.nodes, e.leaves), (q.nodes, q.leaves), "width {width}");
+        let node_bytes = |b: &Bvh<'_>| b.info().bytes - b.blocks().unwrap().bytes() as u64;
+        let node_size = (128 * width as u64 / 4, 64 * width as u64 / 4);
+        assert_eq!(
+            node_bytes(&exact) - node_bytes(&quantized),
+            e.nodes * (node_size.0 - node_size.1),
+            "width {width}"
+        );
+        let (mut ce, mut cq) = (Counters::default(), Counters::default());
+        for r in &rays {
+            assert_eq!(
+                exact.closest_hit(r, &mut ce),
+                quantized.closest_hit(r, &mut cq)
+            );
+        }
+        // Looser boxes are entered at least as often, never less.
+        assert!(cq.nodes_visited >= ce.nodes_visited, "{ce:?} {cq:?}");
+    }
 }

@@ -14,7 +14,7 @@
 
 use super::blocks::Blocks;
 use super::traverse::{BvhWalk, Leaf, NodeStack, Visitor};
-use super::wide::WideNode;
+use super::wide::LaneNode;
 use crate::prims::PreparedRay;
 use crate::stats::Stats;
 use raylab_geom::aabb::FAR_SCALE;
@@ -68,10 +68,10 @@ impl<const W: usize> Entry<W> {
     }
 }
 
-/// The `W`-wide form's walk with stack `St`.
-pub(super) struct WideWalk<'a, St, const W: usize> {
+/// The walk of a `W`-wide form of nodes `N` (exact or quantized) with stack `St`.
+pub(super) struct WideWalk<'a, St, N, const W: usize> {
     /// Nodes, the root first.
-    pub nodes: &'a [WideNode<W>],
+    pub nodes: &'a [N],
     pub prim_ids: &'a [u32],
     /// The leaves' triangles in blocks.
     pub blocks: &'a Blocks,
@@ -107,13 +107,18 @@ impl BoxRay {
     /// `0·∞ = NaN` of a ray in a slab's plane the comparison fails and the running value
     /// stays, as `f32::max` drops a NaN in the scalar test.
     #[inline(always)]
-    fn entries<const W: usize>(&self, n: &WideNode<W>, tmin: f32, tmax: f32) -> ([f32; W], u32) {
+    fn entries<const W: usize>(
+        &self,
+        n: &impl LaneNode<W>,
+        tmin: f32,
+        tmax: f32,
+    ) -> ([f32; W], u32) {
         let mut t0 = [tmin; W];
         let mut t1 = [tmax; W];
         for a in 0..3 {
             let near = self.near[a] & 1;
             let (o, inv) = (self.origin[a], self.inv_dir[a]);
-            let (lo_planes, hi_planes) = (&n.bounds[near][a], &n.bounds[near ^ 1][a]);
+            let (lo_planes, hi_planes) = (n.planes(near, a), n.planes(near ^ 1, a));
             for i in 0..W {
                 let lo = (lo_planes[i] - o) * inv;
                 let hi = (hi_planes[i] - o) * inv * FAR_SCALE;
@@ -125,12 +130,12 @@ impl BoxRay {
         for i in 0..W {
             mask |= u32::from(t0[i] <= t1[i]) << i;
         }
-        let used = (1u32 << n.len) - 1;
+        let used = (1u32 << n.lanes()) - 1;
         (t0, mask & used)
     }
 }
 
-impl<St: NodeStack, const W: usize> WideWalk<'_, St, W> {
+impl<St: NodeStack, N: LaneNode<W>, const W: usize> WideWalk<'_, St, N, W> {
     /// The walk, entering the children a node's ray meets nearest first when `SORTED`,
     /// in lane order otherwise.
     #[inline(always)]
@@ -151,12 +156,12 @@ impl<St: NodeStack, const W: usize> WideWalk<'_, St, W> {
             match next.target() {
                 Target::Leaf { node, lane } => {
                     let n = &self.nodes[node];
-                    let start = n.child[lane] as usize;
+                    let start = n.child()[lane] as usize;
                     stats.node_visited();
                     stats.leaf_visited();
                     visitor.leaf(
                         Leaf {
-                            ids: &self.prim_ids[start..][..n.count[lane] as usize],
+                            ids: &self.prim_ids[start..][..n.count()[lane] as usize],
                             blocks: Some((&self.blocks.blocks, start)),
                         },
                         stats,
@@ -165,16 +170,16 @@ impl<St: NodeStack, const W: usize> WideWalk<'_, St, W> {
                 Target::Node(index) => {
                     let n = &self.nodes[index as usize];
                     stats.node_visited();
-                    for _ in 0..n.len {
+                    for _ in 0..n.lanes() {
                         stats.box_tested();
                     }
                     let (t, mut mask) = br.entries(n, t_min, visitor.t_cull());
                     if mask != 0 {
                         let entry = |lane: usize| {
-                            if n.count[lane] > 0 {
+                            if n.count()[lane] > 0 {
                                 Entry::leaf(index, lane)
                             } else {
-                                Entry::node(n.child[lane])
+                                Entry::node(n.child()[lane])
                             }
                         };
                         if !SORTED {
@@ -219,7 +224,7 @@ impl<St: NodeStack, const W: usize> WideWalk<'_, St, W> {
     }
 }
 
-impl<St: NodeStack, const W: usize> BvhWalk for WideWalk<'_, St, W> {
+impl<St: NodeStack, N: LaneNode<W>, const W: usize> BvhWalk for WideWalk<'_, St, N, W> {
     #[inline(always)]
     fn walk<S: Stats, V: Visitor<S>>(
         &self,

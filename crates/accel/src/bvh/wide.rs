@@ -34,22 +34,24 @@ pub struct WideNode<const W: usize> {
     pub len: u8,
 }
 
-impl<const W: usize> WideNode<W> {
-    /// A node with no lanes in use.
-    const EMPTY: Self = Self {
-        bounds: [[[f32::INFINITY; W]; 3], [[f32::NEG_INFINITY; W]; 3]],
-        child: [0; W],
-        count: [0; W],
-        len: 0,
-    };
+/// A wide node as the walk reads it: each lane's planes, and what each lane holds.
+pub trait LaneNode<const W: usize>: Copy {
+    /// The planes of every lane on `axis`: the lower ones for `corner` 0, the upper for 1.
+    fn planes(&self, corner: usize, axis: usize) -> [f32; W];
+    /// Per lane: the first primitive id of a leaf, or an interior child's node index.
+    fn child(&self) -> &[u32; W];
+    /// Per lane: the primitives of a leaf, 0 for an interior child.
+    fn count(&self) -> &[u8; W];
+    /// Lanes in use.
+    fn lanes(&self) -> u8;
 
-    /// The box of lane `i`.
-    pub fn lane_bounds(&self, i: usize) -> Aabb {
+    /// The box of lane `i` as the walk tests it.
+    fn lane_bounds(&self, i: usize) -> Aabb {
         let corner = |c: usize| {
             Vec3::new(
-                self.bounds[c][0][i],
-                self.bounds[c][1][i],
-                self.bounds[c][2][i],
+                self.planes(c, 0)[i],
+                self.planes(c, 1)[i],
+                self.planes(c, 2)[i],
             )
         };
         Aabb {
@@ -59,11 +61,40 @@ impl<const W: usize> WideNode<W> {
     }
 
     /// The union of the lanes' boxes.
-    pub fn bounds(&self) -> Aabb {
-        (0..self.len as usize).fold(Aabb::EMPTY, |b, i| b.union(self.lane_bounds(i)))
+    fn bounds(&self) -> Aabb {
+        (0..self.lanes() as usize).fold(Aabb::EMPTY, |b, i| b.union(self.lane_bounds(i)))
     }
+}
 
-    fn set_lane(&mut self, i: usize, b: Aabb, child: u32, count: u8) {
+impl<const W: usize> LaneNode<W> for WideNode<W> {
+    #[inline(always)]
+    fn planes(&self, corner: usize, axis: usize) -> [f32; W] {
+        self.bounds[corner][axis]
+    }
+    #[inline(always)]
+    fn child(&self) -> &[u32; W] {
+        &self.child
+    }
+    #[inline(always)]
+    fn count(&self) -> &[u8; W] {
+        &self.count
+    }
+    #[inline(always)]
+    fn lanes(&self) -> u8 {
+        self.len
+    }
+}
+
+impl<const W: usize> WideNode<W> {
+    /// A node with no lanes in use.
+    pub(super) const EMPTY: Self = Self {
+        bounds: [[[f32::INFINITY; W]; 3], [[f32::NEG_INFINITY; W]; 3]],
+        child: [0; W],
+        count: [0; W],
+        len: 0,
+    };
+
+    pub(super) fn set_lane(&mut self, i: usize, b: Aabb, child: u32, count: u8) {
         for a in 0..3 {
             self.bounds[0][a][i] = b.min[a];
             self.bounds[1][a][i] = b.max[a];
