@@ -35,7 +35,7 @@ use raylab_geom::{Hit, Ray};
 use std::marker::PhantomData;
 use std::ops::ControlFlow;
 use std::time::Duration;
-use traverse::{ARRAY_STACK, ArrayStack, BinaryWalk, VecStack};
+use traverse::{ARRAY_STACK, ArrayStack, BinaryWalk, LARGE_ARRAY_STACK, VecStack};
 use traverse_wide::WideWalk;
 use wide::{LaneNode, WideNode};
 
@@ -251,8 +251,17 @@ impl<N: LaneNode<W>, const W: usize> WideForm<N, W> {
     #[inline(always)]
     fn with_walk<R>(&self, prim_ids: &[u32], run: impl WalkUser<R>) -> R {
         let (nodes, blocks, depth) = (self.nodes.as_slice(), &self.blocks, self.depth);
-        if (W - 1) * depth as usize <= ARRAY_STACK {
+        let bound = (W - 1) * depth as usize;
+        if bound <= ARRAY_STACK {
             run.run(&WideWalk::<ArrayStack, N, W> {
+                nodes,
+                prim_ids,
+                blocks,
+                depth,
+                stack: PhantomData,
+            })
+        } else if bound <= LARGE_ARRAY_STACK {
+            run.run(&WideWalk::<ArrayStack<LARGE_ARRAY_STACK>, N, W> {
                 nodes,
                 prim_ids,
                 blocks,

@@ -185,47 +185,51 @@ fn every_builder_matches_naive_on_a_soup_and_finds_hits() {
 
 #[test]
 fn deep_trees_use_a_stack_sized_from_their_depth() {
-    let prims = geometric_planes(250);
-    let along = Ray::new(Vec3::new(0.0, 0.25, 0.25), Vec3::X);
-    let mut rays = rays_for(&prims, 100, 3);
-    rays.push(along);
     // Two bins peel one octave per level, the midpoint two planes: deeper than the
-    // fixed-size stack, so the traversal takes the stack sized from the depth.
+    // small array stack, so the traversal takes the larger array (the wide forms here)
+    // or the heap stack sized from the depth (the binary form).
     let cases = [
         (BvhBuilder::Binned, 2),
         (BvhBuilder::Midpoint, 16),
         (BvhBuilder::Sweep, 16),
     ];
+    let mut stacks = std::collections::BTreeSet::new();
+    let planes = 250;
+    let prims = geometric_planes(planes);
+    let along = Ray::new(Vec3::new(0.0, 0.25, 0.25), Vec3::X);
+    let mut rays = rays_for(&prims, 100, 3);
+    rays.push(along);
     for ((builder, bins), width) in cases
         .into_iter()
         .flat_map(|c| BvhConfig::WIDTHS.map(|w| (c, w)))
     {
-        let leaf = 1;
         let bvh = Bvh::build(
             &prims,
             BvhConfig {
                 builder,
                 bins,
-                leaf,
+                leaf: 1,
                 width,
-                isa: None,
-                quantized: false,
+                ..BvhConfig::default()
             },
         );
         // A W-wide walk pushes up to W - 1 entries per level.
         let entries = bvh.depth() as usize * (width as usize - 1);
-        if builder != BvhBuilder::Sweep {
-            assert!(entries > ARRAY_STACK, "{builder:?}: depth {}", bvh.depth());
-        }
+        assert!(entries > ARRAY_STACK, "{builder:?}: depth {}", bvh.depth());
+        stacks.insert(match entries {
+            e if e <= LARGE_ARRAY_STACK && width > 2 => "large array",
+            _ => "heap",
+        });
         check_structure(&bvh);
-        assert_matches_naive(&format!("{builder:?}"), &bvh, &rays);
+        assert_matches_naive(&format!("{planes} {builder:?}"), &bvh, &rays);
         let mut count = 0;
         let _ = bvh.for_each_hit(&along, &mut NoStats, |_| {
             count += 1;
             ControlFlow::Continue(())
         });
-        assert_eq!(count, 250, "{builder:?}");
+        assert_eq!(count, planes, "{builder:?}");
     }
+    assert_eq!(stacks.len(), 2, "{stacks:?}");
 }
 
 #[test]

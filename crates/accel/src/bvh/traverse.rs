@@ -45,9 +45,15 @@ pub(super) fn widen(lo: f32, hi: f32) -> (f32, f32) {
     (lo * (1.0 - SLAB_T_SLACK), hi * (1.0 + SLAB_T_SLACK))
 }
 
-/// Depth up to which the traversal stack lives in a fixed array on the thread's stack.
+/// Entries up to which the traversal stack lives in a fixed array on the thread's stack.
 /// Binned SAH trees over 10M triangles are about 30 deep; 64 leaves room for uneven ones.
 pub(super) const ARRAY_STACK: usize = 64;
+
+/// The larger array for wide forms whose bound `(W - 1) · depth` exceeds
+/// [`ARRAY_STACK`] (an 8-wide tree more than 9 deep): zeroing 2 KiB per query costs less
+/// than allocating the heap stack, which, forced on the teapot's 8-wide tree, made its
+/// primary rays markedly slower (the commit that added this array says by how much).
+pub(super) const LARGE_ARRAY_STACK: usize = 256;
 
 /// A pending node and the entry distance its box test gave: the binary walk's node index,
 /// or the wide walk's packed `Entry`.
@@ -74,18 +80,18 @@ pub(super) trait NodeStack {
     }
 }
 
-/// The stack for trees no deeper than `ARRAY_STACK`.
-pub(super) struct ArrayStack {
-    items: [Pending; ARRAY_STACK],
+/// The stack in an array of `N` entries, for trees whose bound is no more.
+pub(super) struct ArrayStack<const N: usize = ARRAY_STACK> {
+    items: [Pending; N],
     len: usize,
 }
 
-impl NodeStack for ArrayStack {
+impl<const N: usize> NodeStack for ArrayStack<N> {
     #[inline(always)]
     fn with_depth(depth: usize) -> Self {
-        debug_assert!(depth <= ARRAY_STACK);
+        debug_assert!(depth <= N);
         Self {
-            items: [(0, 0.0); ARRAY_STACK],
+            items: [(0, 0.0); N],
             len: 0,
         }
     }
