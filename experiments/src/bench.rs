@@ -259,7 +259,7 @@ pub fn run(args: &BenchArgs) -> Result<u64> {
             } else {
                 "release"
             },
-            isa: raylab_accel::Isa::best().name(),
+            isa: raylab_accel::Isa::widest().name(),
             commit,
             scene: scene.name.clone(),
             prims: scene.prims.len(),

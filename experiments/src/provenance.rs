@@ -49,7 +49,7 @@ impl Provenance {
             },
             commit: git_commit(),
             features: Vec::new(),
-            isa: raylab_accel::Isa::best().name(),
+            isa: raylab_accel::Isa::widest().name(),
             command: std::env::args().collect(),
             started_unix: now_unix(),
             ended_unix: 0,

@@ -397,7 +397,7 @@ pub const BUILTIN: &[Entry] = &[
     },
     Entry {
         name: "bvh",
-        summary: "our BVH: a binary SAH build traversed as 4-wide nodes, 8-wide (width=8) or pbrt-v4's binary nodes (width=2), exact or quantized to 8 bits (quantized=on), on the widest instruction set the CPU has (isa=)",
+        summary: "our BVH: a binary SAH build traversed as 4-wide nodes, 8-wide (width=8) or pbrt-v4's binary nodes (width=2), exact or quantized to 8 bits (quantized=on), compiled for AVX2 where the CPU has it or the set isa= names",
         params: &[
             ParamSpec {
                 key: "builder",

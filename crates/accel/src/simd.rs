@@ -45,11 +45,26 @@ impl Isa {
     }
 
     /// The widest set this CPU has.
-    pub fn best() -> Isa {
+    pub fn widest() -> Isa {
         Isa::ALL
             .into_iter()
             .find(|&isa| Simd::new(isa).is_some())
             .unwrap_or(Isa::Baseline)
+    }
+
+    /// The set `isa=auto` picks: AVX2 where the CPU has it, else the baseline. Not
+    /// AVX-512 even where it is there: in `raylab bench --accel
+    /// bvh:isa=avx512,bvh:isa=avx2,bvh:isa=sse2` (and the same at `width=8`) on the
+    /// teapot and the 100k soup, primary, random and shadow rays, the AVX-512 build of
+    /// the 4-wide walk was the slowest of the three in every case, and of the 8-wide walk
+    /// in most; its code assembles the lane masks bit by bit in mask registers. A run
+    /// can still ask for it by name.
+    pub fn auto() -> Isa {
+        if Simd::new(Isa::Avx2).is_some() {
+            Isa::Avx2
+        } else {
+            Isa::Baseline
+        }
     }
 
     /// The sets this CPU has, widest first.
@@ -89,9 +104,9 @@ impl Simd {
         Some(Simd(token))
     }
 
-    /// The widest set this CPU has.
-    pub fn best() -> Simd {
-        Simd::new(Isa::best()).expect("the best set is available")
+    /// The token of [`Isa::auto`].
+    pub fn auto() -> Simd {
+        Simd::new(Isa::auto()).expect("the automatic set is available")
     }
 
     pub fn isa(self) -> Isa {
@@ -155,7 +170,9 @@ mod tests {
     fn the_baseline_is_always_there_and_sets_are_listed_widest_first() {
         let available = Isa::available();
         assert_eq!(available.last(), Some(&Isa::Baseline));
-        assert_eq!(available[0], Isa::best());
+        assert_eq!(available[0], Isa::widest());
+        assert!(available.contains(&Isa::auto()));
+        assert_ne!(Isa::auto(), Isa::Avx512);
         for isa in available {
             assert_eq!(Simd::new(isa).unwrap().isa(), isa);
             assert_eq!(Simd::new(isa).unwrap().run(Sum(2, 3)), 5);

@@ -2,8 +2,8 @@
 //! split rules, then written out in one of two traversal forms for an ordered,
 //! explicit-stack traversal: pbrt-v4's 32-byte binary nodes (`width=2`), or 4-wide or
 //! 8-wide nodes with lane-parallel box tests (`width=4`, the default, and `width=8`).
-//! Every query runs under the instruction set of `isa=` (by default the widest this CPU
-//! has, chosen when the tree is built; [`crate::simd`]).
+//! Every query runs under the instruction set of `isa=` (by default AVX2 where the CPU
+//! has it, chosen when the tree is built; [`crate::simd`]).
 //!
 //! One file per operation: [`build`] (the shared top-down recursion, parallel on the
 //! caller's rayon pool for every rule but the sweep, leaf creation, the median and
@@ -86,7 +86,7 @@ impl BvhBuilder {
     };
 }
 
-/// Build parameters of [`Bvh`]: `bvh:builder=binned,bins=16,leaf=4,width=4,isa=auto`.
+/// Build parameters of [`Bvh`]: `bvh:builder=binned,bins=16,leaf=4,width=4,isa=auto,quantized=off`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct BvhConfig {
     pub builder: BvhBuilder,
@@ -97,7 +97,7 @@ pub struct BvhConfig {
     pub leaf: u32,
     /// Children per node of the traversal form: 2 (pbrt-v4's binary nodes), 4 or 8.
     pub width: u32,
-    /// Instruction set the queries run with; `None` for the widest this CPU has.
+    /// Instruction set the queries run with; `None` for [`Isa::auto`].
     pub isa: Option<Isa>,
     /// Wide nodes with 8-bit child planes ([`quantized`]); only for widths 4 and 8.
     pub quantized: bool,
@@ -131,7 +131,7 @@ impl BvhConfig {
     pub const DEFAULT_WIDTH_NAME: &'static str = "4";
     /// [`BvhConfig::WIDTHS`] as `bvh:width=` spells them.
     pub const WIDTH_NAMES: [&'static str; 3] = ["2", "4", "8"];
-    /// `bvh:isa=` values: `auto` (the widest this CPU has) and every [`Isa`].
+    /// `bvh:isa=` values: `auto` ([`Isa::auto`]) and every [`Isa`].
     pub const ISA_NAMES: [&'static str; 4] = [
         "auto",
         Isa::Avx512.name(),
@@ -297,7 +297,7 @@ impl<'p> Bvh<'p> {
     /// lacks.
     pub fn try_build(prims: &'p PrimitiveSet, config: BvhConfig) -> Result<Self, String> {
         let simd = match config.isa {
-            None => Simd::best(),
+            None => Simd::auto(),
             Some(isa) => Simd::new(isa).ok_or_else(|| {
                 let available: Vec<_> = Isa::available().iter().map(|i| i.name()).collect();
                 format!(
