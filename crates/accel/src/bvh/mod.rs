@@ -121,9 +121,9 @@ impl BvhConfig {
     pub const LEAF: std::ops::RangeInclusive<u32> = 1..=255;
     /// Default width: the 4-wide form. In `raylab bench --accel bvh,bvh:width=8,bvh:width=2`
     /// (the commands and figures are in `results/bench/`, each `.run.json` holding its
-    /// command line) the binary form was the slowest on every scene and ray kind, and the
-    /// 8-wide form faster than the 4-wide on random and shadow rays but slower on the
-    /// teapot's primary rays, the kind a renderer traces most.
+    /// command line) the binary form was the slowest on every scene and ray kind but the
+    /// teapot's primary rays, and the 8-wide form within a few per cent of the 4-wide
+    /// either way, slower on primary rays, the kind a renderer traces most.
     pub const DEFAULT_WIDTH: u32 = 4;
     /// The traversal forms there are.
     pub const WIDTHS: [u32; 3] = [2, 4, 8];
@@ -212,7 +212,7 @@ impl<N: LaneNode<W>, const W: usize> WideForm<N, W> {
             .nodes
             .iter()
             .map(|n| {
-                n.count()[..n.lanes() as usize]
+                n.children().count[..n.children().len as usize]
                     .iter()
                     .filter(|&&c| c > 0)
                     .count()
@@ -230,14 +230,14 @@ impl<N: LaneNode<W>, const W: usize> WideForm<N, W> {
         let root = self.nodes.first()?.bounds();
         let interior = self.nodes.iter().map(|n| SahNode::Interior {
             area: n.bounds().surface_area() as f64,
-            boxes: u32::from(n.lanes()),
+            boxes: u32::from(n.children().len),
         });
         let leaves = self.nodes.iter().flat_map(|n| {
-            (0..n.lanes() as usize)
-                .filter(|&i| n.count()[i] > 0)
+            (0..n.children().len as usize)
+                .filter(|&i| n.children().count[i] > 0)
                 .map(|i| SahNode::Leaf {
                     area: n.lane_bounds(i).surface_area() as f64,
-                    prims: n.count()[i] as usize,
+                    prims: n.children().count[i] as usize,
                 })
         });
         Some(tree_cost(

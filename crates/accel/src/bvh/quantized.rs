@@ -12,13 +12,12 @@
 //! larger, every query returns the same hits as the unquantized form (tested); it tests
 //! more boxes and reaches more leaves, which the counts show.
 
-use super::wide::{LaneNode, WideNode};
+use super::wide::{Children, LaneNode, WideNode};
 
 /// One quantized `W`-wide node.
 ///
-/// Lane `i < len` is child `i`, a leaf when `count[i] > 0` (primitives
-/// `prim_ids[child[i]..][..count[i]]`), an interior node at `child[i]` otherwise. Unused
-/// lanes have `q_lo = 255 > q_hi = 0` and are masked off by `len` as well.
+/// Lane `i` is child `i` of [`Children`]. Unused lanes have `q_lo = 255 > q_hi = 0` and
+/// are masked off by `len` as well.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C, align(64))]
 pub struct QuantNode<const W: usize> {
@@ -30,9 +29,7 @@ pub struct QuantNode<const W: usize> {
     pub q_lo: [[u8; W]; 3],
     /// Upper planes, likewise.
     pub q_hi: [[u8; W]; 3],
-    pub child: [u32; W],
-    pub count: [u8; W],
-    pub len: u8,
+    pub children: Children<W>,
 }
 
 /// `2^e` for an `e` that [`spacing_exp`] chose (a normal `f32`).
@@ -57,9 +54,7 @@ impl<const W: usize> QuantNode<W> {
             exp: [0; 3],
             q_lo: [[255; W]; 3],
             q_hi: [[0; W]; 3],
-            child: node.child,
-            count: node.count,
-            len: node.len,
+            children: node.children,
         };
         for a in 0..3 {
             let (p, extent) = (bounds.min[a], bounds.max[a] - bounds.min[a]);
@@ -71,7 +66,7 @@ impl<const W: usize> QuantNode<W> {
             }
             q.exp[a] = e;
             let s = pow2(e);
-            for i in 0..node.len as usize {
+            for i in 0..node.children.len as usize {
                 let b = node.lane_bounds(i);
                 let mut lo = ((b.min[a] - p) / s).floor().clamp(0.0, 255.0) as u8;
                 while lo > 0 && p + f32::from(lo) * s > b.min[a] {
@@ -101,16 +96,8 @@ impl<const W: usize> LaneNode<W> for QuantNode<W> {
         std::array::from_fn(|i| p + f32::from(q[i]) * s)
     }
     #[inline(always)]
-    fn child(&self) -> &[u32; W] {
-        &self.child
-    }
-    #[inline(always)]
-    fn count(&self) -> &[u8; W] {
-        &self.count
-    }
-    #[inline(always)]
-    fn lanes(&self) -> u8 {
-        self.len
+    fn children(&self) -> &Children<W> {
+        &self.children
     }
 }
 
@@ -139,7 +126,7 @@ mod tests {
         for (i, b) in boxes.iter().enumerate() {
             n.set_lane(i, *b, i as u32, 1);
         }
-        n.len = boxes.len() as u8;
+        n.children.len = boxes.len() as u8;
         n
     }
 

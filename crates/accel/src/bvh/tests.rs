@@ -88,8 +88,8 @@ fn check_wide<N: LaneNode<W>, const W: usize>(
     // The primitives' bounds below node `i`.
     fn below<N: LaneNode<W>, const W: usize>(bvh: &Bvh<'_>, nodes: &[N], i: usize) -> Aabb {
         let n = &nodes[i];
-        (0..n.lanes() as usize).fold(Aabb::EMPTY, |b, lane| {
-            let (child, count) = (n.child()[lane], n.count()[lane] as usize);
+        (0..n.children().len as usize).fold(Aabb::EMPTY, |b, lane| {
+            let (child, count) = (n.children().child[lane], n.children().count[lane] as usize);
             b.union(if count > 0 {
                 bvh.prim_ids[child as usize..][..count]
                     .iter()
@@ -107,12 +107,15 @@ fn check_wide<N: LaneNode<W>, const W: usize>(
     while let Some((i, d)) = work.pop() {
         let node = &nodes[i];
         assert!(!std::mem::replace(&mut reached[i], true), "node {i} twice");
-        assert!((1..=W as u8).contains(&node.lanes()));
+        assert!((1..=W as u8).contains(&node.children().len));
         // Only a root over one leaf has a single lane.
-        assert!(node.lanes() > 1 || (i == 0 && node.count()[0] > 0));
-        for lane in 0..node.lanes() as usize {
+        assert!(node.children().len > 1 || (i == 0 && node.children().count[0] > 0));
+        for lane in 0..node.children().len as usize {
             let b = node.lane_bounds(lane);
-            let (child, count) = (node.child()[lane], node.count()[lane] as usize);
+            let (child, count) = (
+                node.children().child[lane],
+                node.children().count[lane] as usize,
+            );
             if count > 0 {
                 leaf(b, child, count, d + 1);
             } else {
@@ -127,7 +130,7 @@ fn check_wide<N: LaneNode<W>, const W: usize>(
         }
         // A quantized unused lane's planes are inverted on the grid, which a flat node's
         // zero spacing can round to a point: it is masked off by `len` either way.
-        for lane in node.lanes() as usize..W {
+        for lane in node.children().len as usize..W {
             assert!(!exact || node.lane_bounds(lane).is_empty());
         }
     }

@@ -130,7 +130,7 @@ impl BoxRay {
         for i in 0..W {
             mask |= u32::from(t0[i] <= t1[i]) << i;
         }
-        let used = (1u32 << n.lanes()) - 1;
+        let used = (1u32 << n.children().len) - 1;
         (t0, mask & used)
     }
 }
@@ -156,12 +156,12 @@ impl<St: NodeStack, N: LaneNode<W>, const W: usize> WideWalk<'_, St, N, W> {
             match next.target() {
                 Target::Leaf { node, lane } => {
                     let n = &self.nodes[node];
-                    let start = n.child()[lane] as usize;
+                    let start = n.children().child[lane] as usize;
                     stats.node_visited();
                     stats.leaf_visited();
                     visitor.leaf(
                         Leaf {
-                            ids: &self.prim_ids[start..][..n.count()[lane] as usize],
+                            ids: &self.prim_ids[start..][..n.children().count[lane] as usize],
                             blocks: Some((&self.blocks.blocks, start)),
                         },
                         stats,
@@ -170,16 +170,16 @@ impl<St: NodeStack, N: LaneNode<W>, const W: usize> WideWalk<'_, St, N, W> {
                 Target::Node(index) => {
                     let n = &self.nodes[index as usize];
                     stats.node_visited();
-                    for _ in 0..n.lanes() {
+                    for _ in 0..n.children().len {
                         stats.box_tested();
                     }
                     let (t, mut mask) = br.entries(n, t_min, visitor.t_cull());
                     if mask != 0 {
                         let entry = |lane: usize| {
-                            if n.count()[lane] > 0 {
+                            if n.children().count[lane] > 0 {
                                 Entry::leaf(index, lane)
                             } else {
-                                Entry::node(n.child()[lane])
+                                Entry::node(n.children().child[lane])
                             }
                         };
                         if !SORTED {

@@ -17,15 +17,22 @@ use raylab_geom::{Aabb, Vec3};
 
 /// One `W`-wide node, aligned to a cache line: 128 bytes for four lanes, 256 for eight.
 ///
-/// Lane `i < len` is child `i`: its box is `bounds[0][a][i]..bounds[1][a][i]` on axis `a`;
-/// a leaf when `count[i] > 0`, with primitives `prim_ids[child[i]..][..count[i]]`, an
-/// interior node at `child[i]` otherwise. Unused lanes hold empty boxes and are masked
-/// off by `len` as well.
+/// Lane `i` is child `i` of [`Children`], its box `bounds[0][a][i]..bounds[1][a][i]` on
+/// axis `a`. Unused lanes hold empty boxes and are masked off by `len` as well.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C, align(64))]
 pub struct WideNode<const W: usize> {
     /// `bounds[0]` the lower and `bounds[1]` the upper corners, one lane array per axis.
     pub bounds: [[[f32; W]; 3]; 2],
+    pub children: Children<W>,
+}
+
+/// What the lanes of a wide node hold, exact or quantized: lane `i < len` is a leaf when
+/// `count[i] > 0`, with primitives `prim_ids[child[i]..][..count[i]]`, an interior node
+/// at `child[i]` otherwise.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
+pub struct Children<const W: usize> {
     /// Leaf: first index into the primitive ids. Interior: node index.
     pub child: [u32; W],
     /// Primitives in a leaf lane; 0 for an interior lane.
@@ -38,12 +45,7 @@ pub struct WideNode<const W: usize> {
 pub trait LaneNode<const W: usize>: Copy {
     /// The planes of every lane on `axis`: the lower ones for `corner` 0, the upper for 1.
     fn planes(&self, corner: usize, axis: usize) -> [f32; W];
-    /// Per lane: the first primitive id of a leaf, or an interior child's node index.
-    fn child(&self) -> &[u32; W];
-    /// Per lane: the primitives of a leaf, 0 for an interior child.
-    fn count(&self) -> &[u8; W];
-    /// Lanes in use.
-    fn lanes(&self) -> u8;
+    fn children(&self) -> &Children<W>;
 
     /// The box of lane `i` as the walk tests it.
     fn lane_bounds(&self, i: usize) -> Aabb {
@@ -62,7 +64,7 @@ pub trait LaneNode<const W: usize>: Copy {
 
     /// The union of the lanes' boxes.
     fn bounds(&self) -> Aabb {
-        (0..self.lanes() as usize).fold(Aabb::EMPTY, |b, i| b.union(self.lane_bounds(i)))
+        (0..self.children().len as usize).fold(Aabb::EMPTY, |b, i| b.union(self.lane_bounds(i)))
     }
 }
 
@@ -72,16 +74,8 @@ impl<const W: usize> LaneNode<W> for WideNode<W> {
         self.bounds[corner][axis]
     }
     #[inline(always)]
-    fn child(&self) -> &[u32; W] {
-        &self.child
-    }
-    #[inline(always)]
-    fn count(&self) -> &[u8; W] {
-        &self.count
-    }
-    #[inline(always)]
-    fn lanes(&self) -> u8 {
-        self.len
+    fn children(&self) -> &Children<W> {
+        &self.children
     }
 }
 
@@ -89,9 +83,11 @@ impl<const W: usize> WideNode<W> {
     /// A node with no lanes in use.
     pub(super) const EMPTY: Self = Self {
         bounds: [[[f32::INFINITY; W]; 3], [[f32::NEG_INFINITY; W]; 3]],
-        child: [0; W],
-        count: [0; W],
-        len: 0,
+        children: Children {
+            child: [0; W],
+            count: [0; W],
+            len: 0,
+        },
     };
 
     pub(super) fn set_lane(&mut self, i: usize, b: Aabb, child: u32, count: u8) {
@@ -99,8 +95,8 @@ impl<const W: usize> WideNode<W> {
             self.bounds[0][a][i] = b.min[a];
             self.bounds[1][a][i] = b.max[a];
         }
-        self.child[i] = child;
-        self.count[i] = count;
+        self.children.child[i] = child;
+        self.children.count[i] = count;
     }
 }
 
@@ -163,7 +159,7 @@ pub fn collapse<const W: usize>(tree: &BuildTree) -> Wide<W> {
         depth = depth.max(d);
         let lanes = gather::<W>(tree, b);
         let mut node = WideNode::EMPTY;
-        node.len = lanes.len() as u8;
+        node.children.len = lanes.len() as u8;
         // Interior lanes get consecutive slots, so siblings are neighbours in memory.
         let interior = lanes
             .iter()
@@ -200,13 +196,9 @@ mod tests {
     #[test]
     fn wide_nodes_fill_whole_cache_lines() {
         assert_eq!(std::mem::size_of::<WideNode<4>>(), 128);
-        assert_eq!(std::mem::offset_of!(WideNode<4>, child), 96);
-        assert_eq!(std::mem::offset_of!(WideNode<4>, count), 112);
-        assert_eq!(std::mem::offset_of!(WideNode<4>, len), 116);
+        assert_eq!(std::mem::offset_of!(WideNode<4>, children), 96);
         assert_eq!(std::mem::size_of::<WideNode<8>>(), 256);
-        assert_eq!(std::mem::offset_of!(WideNode<8>, child), 192);
-        assert_eq!(std::mem::offset_of!(WideNode<8>, count), 224);
-        assert_eq!(std::mem::offset_of!(WideNode<8>, len), 232);
+        assert_eq!(std::mem::offset_of!(WideNode<8>, children), 192);
         assert_eq!(std::mem::align_of::<WideNode<8>>(), 64);
     }
 }
