@@ -222,7 +222,7 @@ fn embree_is_checked_by_primitive_ids_and_benched_without_counts() {
     let rows = csv_rows(&text);
     assert_eq!(rows.len(), 1, "{text}");
     assert_eq!(rows[0]["accel"], "embree");
-    assert_eq!(rows[0]["params"], "quality=high,threads=1");
+    assert_eq!(rows[0]["params"], "quality=high,threads=1,robust=off");
     assert_eq!(rows[0]["nodes_per_ray"], "", "no node counts: empty, not 0");
     assert_eq!(rows[0]["mismatches"], "0", "{text}");
 }
