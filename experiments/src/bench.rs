@@ -408,7 +408,7 @@ fn records(rows: &[Row], scene: &Scene, kind: &str, args: &BenchArgs, commit: &s
                 prims_per_ray: r.prims_per_ray,
                 mem_bytes: Some(r.info.bytes),
                 sah_cost: r.info.sah_cost,
-                isa: r.info.isa.map_or_else(String::new, |i| i.name().to_owned()),
+                isa: crate::record::isa_column(r.info.isa),
                 measured_cost: r.boxes_per_ray.zip(r.prims_per_ray).map(|(b, p)| {
                     SahConstants::SCORING.traversal * b + SahConstants::SCORING.intersection * p
                 }),

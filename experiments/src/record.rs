@@ -161,6 +161,12 @@ impl Record {
     }
 }
 
+/// The `isa` column of a structure that ran with `isa`: the set's name, or empty for one
+/// that chooses no set at run time.
+pub fn isa_column(isa: Option<raylab_accel::Isa>) -> String {
+    isa.map_or_else(String::new, |i| i.name().to_owned())
+}
+
 /// Reads every record of a CSV written in this schema, naming the file and line on error.
 pub fn read_csv(path: &Path) -> Result<Vec<Record>> {
     let mut reader = csv::Reader::from_path(path)

@@ -420,7 +420,7 @@ impl Unit<'_> {
                 prims_per_ray: prims.map(|c| c as f64 / n),
                 mem_bytes: Some(b.info.bytes),
                 sah_cost: b.info.sah_cost,
-                isa: b.info.isa.map_or_else(String::new, |i| i.name().to_owned()),
+                isa: crate::record::isa_column(b.info.isa),
                 // Only where both terms were counted: a missing count is not a zero.
                 measured_cost: (boxes.is_some() && prims.is_some())
                     .then(|| SahConstants::SCORING.measured_cost(&counters, rays.len() as u64)),

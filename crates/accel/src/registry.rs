@@ -437,8 +437,8 @@ pub const BUILTIN: &[Entry] = &[
             },
             ParamSpec {
                 key: "quantized",
-                default: ParamValue::Choice("off"),
-                kind: ParamKind::Choice(&["off", "on"]),
+                default: ParamValue::Switch(false),
+                kind: ParamKind::Switch,
                 only_when: None,
             },
         ],
@@ -461,7 +461,7 @@ pub const BUILTIN: &[Entry] = &[
                 leaf: c.int("leaf") as u32,
                 width: c.choice("width").parse().expect("a registered width"),
                 isa: BvhConfig::isa_named(c.choice("isa")),
-                quantized: c.choice("quantized") == "on",
+                quantized: c.switch("quantized"),
             };
             Bvh::try_build(prims, config).map(AnyAccel::Bvh)
         },
@@ -504,8 +504,8 @@ pub const BUILTIN: &[Entry] = &[
             },
             ParamSpec {
                 key: "robust",
-                default: ParamValue::Choice("off"),
-                kind: ParamKind::Choice(&["off", "on"]),
+                default: ParamValue::Switch(false),
+                kind: ParamKind::Switch,
                 only_when: None,
             },
         ],
@@ -520,7 +520,7 @@ pub const BUILTIN: &[Entry] = &[
             let config = crate::embree::EmbreeConfig {
                 quality,
                 threads: c.int("threads") as u32,
-                robust: c.choice("robust") == "on",
+                robust: c.switch("robust"),
             };
             crate::embree::Embree::build(prims, config).map(AnyAccel::Embree)
         },

@@ -174,6 +174,12 @@ enum Form {
     Quant8(WideForm<QuantNode<8>, 8>),
 }
 
+/// A [`Form`] as the code outside a query reads it.
+enum View<'a> {
+    Binary { pairs: &'a [NodePair], depth: u32 },
+    Wide(&'a dyn WideTree),
+}
+
 /// A wide traversal form of nodes `N`.
 #[derive(Clone, Debug)]
 struct WideForm<N, const W: usize> {
@@ -205,8 +211,30 @@ impl<const W: usize> WideForm<WideNode<W>, W> {
     }
 }
 
-impl<N: LaneNode<W>, const W: usize> WideForm<N, W> {
+/// What a [`Bvh`] asks of its wide form outside a query, the same for every node type and
+/// width, so it is asked through one [`View::Wide`] rather than once per form.
+trait WideTree {
+    /// Wide nodes on the longest path.
+    fn depth(&self) -> u32;
+    /// The leaves' triangles in blocks.
+    fn blocks(&self) -> &Blocks;
     /// Interior nodes and leaf lanes.
+    fn node_counts(&self) -> (u64, u64);
+    /// Bytes of the nodes and the blocks.
+    fn bytes(&self) -> usize;
+    /// Cost under the shared scoring function, each node costing one box test per lane.
+    fn sah_cost(&self) -> Option<f64>;
+}
+
+impl<N: LaneNode<W>, const W: usize> WideTree for WideForm<N, W> {
+    fn depth(&self) -> u32 {
+        self.depth
+    }
+
+    fn blocks(&self) -> &Blocks {
+        &self.blocks
+    }
+
     fn node_counts(&self) -> (u64, u64) {
         let leaves = self
             .nodes
@@ -221,7 +249,6 @@ impl<N: LaneNode<W>, const W: usize> WideForm<N, W> {
         (self.nodes.len() as u64, leaves as u64)
     }
 
-    /// Bytes of the nodes and the blocks.
     fn bytes(&self) -> usize {
         std::mem::size_of_val(self.nodes.as_slice()) + self.blocks.bytes()
     }
@@ -246,36 +273,31 @@ impl<N: LaneNode<W>, const W: usize> WideForm<N, W> {
             SahConstants::SCORING,
         ))
     }
+}
 
+impl<N: LaneNode<W>, const W: usize> WideForm<N, W> {
     /// Runs `run` over this form's walk with the stack its depth needs.
     #[inline(always)]
     fn with_walk<R>(&self, prim_ids: &[u32], run: impl WalkUser<R>) -> R {
-        let (nodes, blocks, depth) = (self.nodes.as_slice(), &self.blocks, self.depth);
-        let bound = (W - 1) * depth as usize;
+        let bound = (W - 1) * self.depth as usize;
         if bound <= ARRAY_STACK {
-            run.run(&WideWalk::<ArrayStack, N, W> {
-                nodes,
-                prim_ids,
-                blocks,
-                depth,
-                stack: PhantomData,
-            })
+            run.run(&self.walk::<ArrayStack>(prim_ids))
         } else if bound <= LARGE_ARRAY_STACK {
-            run.run(&WideWalk::<ArrayStack<LARGE_ARRAY_STACK>, N, W> {
-                nodes,
-                prim_ids,
-                blocks,
-                depth,
-                stack: PhantomData,
-            })
+            run.run(&self.walk::<ArrayStack<LARGE_ARRAY_STACK>>(prim_ids))
         } else {
-            run.run(&WideWalk::<VecStack, N, W> {
-                nodes,
-                prim_ids,
-                blocks,
-                depth,
-                stack: PhantomData,
-            })
+            run.run(&self.walk::<VecStack>(prim_ids))
+        }
+    }
+
+    /// This form's walk with stack `St`.
+    #[inline(always)]
+    fn walk<'a, St>(&'a self, prim_ids: &'a [u32]) -> WideWalk<'a, St, N, W> {
+        WideWalk {
+            nodes: &self.nodes,
+            prim_ids,
+            blocks: &self.blocks,
+            depth: self.depth,
+            stack: PhantomData,
         }
     }
 }
@@ -347,38 +369,33 @@ impl<'p> Bvh<'p> {
         self.config
     }
 
+    /// The form outside a query: the binary one, or a wide one whichever its node type.
+    fn view(&self) -> View<'_> {
+        match &self.form {
+            Form::Binary { pairs, depth } => View::Binary {
+                pairs,
+                depth: *depth,
+            },
+            Form::Wide4(f) => View::Wide(f),
+            Form::Wide8(f) => View::Wide(f),
+            Form::Quant4(f) => View::Wide(f),
+            Form::Quant8(f) => View::Wide(f),
+        }
+    }
+
     /// The binary form's sibling pairs; empty for the wide forms.
     pub fn pairs(&self) -> &[NodePair] {
-        match &self.form {
-            Form::Binary { pairs, .. } => pairs,
-            Form::Wide4(_) | Form::Wide8(_) | Form::Quant4(_) | Form::Quant8(_) => &[],
-        }
-    }
-
-    /// The 4-wide form's nodes, the root first; empty for the other forms.
-    pub fn wide4_nodes(&self) -> &[WideNode<4>] {
-        match &self.form {
-            Form::Wide4(f) => &f.nodes,
-            _ => &[],
-        }
-    }
-
-    /// The 8-wide form's nodes, the root first; empty for the other forms.
-    pub fn wide8_nodes(&self) -> &[WideNode<8>] {
-        match &self.form {
-            Form::Wide8(f) => &f.nodes,
-            _ => &[],
+        match self.view() {
+            View::Binary { pairs, .. } => pairs,
+            View::Wide(_) => &[],
         }
     }
 
     /// A wide form's leaf triangles in blocks; `None` for the binary form.
     pub fn blocks(&self) -> Option<&Blocks> {
-        match &self.form {
-            Form::Wide4(f) => Some(&f.blocks),
-            Form::Wide8(f) => Some(&f.blocks),
-            Form::Quant4(f) => Some(&f.blocks),
-            Form::Quant8(f) => Some(&f.blocks),
-            Form::Binary { .. } => None,
+        match self.view() {
+            View::Binary { .. } => None,
+            View::Wide(wide) => Some(wide.blocks()),
         }
     }
 
@@ -406,58 +423,45 @@ impl<'p> Bvh<'p> {
     /// Depth of the traversal form: of the deepest leaf (root at 0) in the binary form,
     /// wide nodes on the longest path in the wide forms.
     pub fn depth(&self) -> u32 {
-        match &self.form {
-            Form::Binary { depth, .. } => *depth,
-            Form::Wide4(f) => f.depth,
-            Form::Wide8(f) => f.depth,
-            Form::Quant4(f) => f.depth,
-            Form::Quant8(f) => f.depth,
+        match self.view() {
+            View::Binary { depth, .. } => depth,
+            View::Wide(wide) => wide.depth(),
         }
     }
 
     /// Interior nodes and leaves of the traversal form.
     fn node_counts(&self) -> (u64, u64) {
-        match &self.form {
-            Form::Binary { .. } => {
-                let leaves = self.nodes().filter(|n| n.is_leaf()).count() as u64;
-                (self.nodes().count() as u64 - leaves, leaves)
-            }
-            Form::Wide4(f) => f.node_counts(),
-            Form::Wide8(f) => f.node_counts(),
-            Form::Quant4(f) => f.node_counts(),
-            Form::Quant8(f) => f.node_counts(),
+        if let View::Wide(wide) = self.view() {
+            return wide.node_counts();
         }
+        let leaves = self.nodes().filter(|n| n.is_leaf()).count() as u64;
+        (self.nodes().count() as u64 - leaves, leaves)
     }
 
     /// The traversal form's cost under the shared scoring function: a node that a ray
     /// visits costs one box test per child, as the traversal counts it, so the binary
     /// and wide forms of one build compare.
     fn sah_cost(&self) -> Option<f64> {
-        match &self.form {
-            Form::Binary { pairs, .. } => {
-                let root = pairs.first()?.0[0];
-                let nodes = self.nodes().map(|n| {
-                    let area = n.bounds.surface_area() as f64;
-                    if n.is_leaf() {
-                        SahNode::Leaf {
-                            area,
-                            prims: n.count as usize,
-                        }
-                    } else {
-                        SahNode::Interior { area, boxes: 2 }
-                    }
-                });
-                Some(tree_cost(
-                    root.bounds.surface_area() as f64,
-                    nodes,
-                    SahConstants::SCORING,
-                ))
-            }
-            Form::Wide4(f) => f.sah_cost(),
-            Form::Wide8(f) => f.sah_cost(),
-            Form::Quant4(f) => f.sah_cost(),
-            Form::Quant8(f) => f.sah_cost(),
+        if let View::Wide(wide) = self.view() {
+            return wide.sah_cost();
         }
+        let root = self.pairs().first()?.0[0];
+        let nodes = self.nodes().map(|n| {
+            let area = n.bounds.surface_area() as f64;
+            if n.is_leaf() {
+                SahNode::Leaf {
+                    area,
+                    prims: n.count as usize,
+                }
+            } else {
+                SahNode::Interior { area, boxes: 2 }
+            }
+        });
+        Some(tree_cost(
+            root.bounds.surface_area() as f64,
+            nodes,
+            SahConstants::SCORING,
+        ))
     }
 
     /// Form and stack size picked once per query (the walks are monomorphised over
@@ -583,13 +587,9 @@ impl Accelerator for Bvh<'_> {
             prim_refs: self.prim_ids.len() as u64,
             max_depth: self.depth(),
             bytes: (std::mem::size_of::<Self>()
-                + std::mem::size_of_val(self.pairs())
-                + match &self.form {
-                    Form::Binary { .. } => 0,
-                    Form::Wide4(f) => f.bytes(),
-                    Form::Wide8(f) => f.bytes(),
-                    Form::Quant4(f) => f.bytes(),
-                    Form::Quant8(f) => f.bytes(),
+                + match self.view() {
+                    View::Binary { pairs, .. } => std::mem::size_of_val(pairs),
+                    View::Wide(wide) => wide.bytes(),
                 }
                 + std::mem::size_of_val(self.prim_ids.as_slice())) as u64,
             build_time: Duration::ZERO,

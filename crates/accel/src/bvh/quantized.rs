@@ -130,10 +130,6 @@ mod tests {
         n
     }
 
-    fn contains(outer: Aabb, inner: Aabb) -> bool {
-        outer.min.cmple(inner.min).all() && outer.max.cmpge(inner.max).all()
-    }
-
     proptest! {
         /// Whatever the boxes, far from the origin or tiny or flat, each quantized lane
         /// holds its exact box, and stays within a grid step or two of it.
@@ -157,7 +153,10 @@ mod tests {
             let q = QuantNode::new(&node);
             for (i, b) in boxes.iter().enumerate() {
                 let got = q.lane_bounds(i);
-                prop_assert!(contains(got, *b), "lane {i}: {got:?} does not hold {b:?}");
+                prop_assert!(
+                    got.contains(b.min) && got.contains(b.max),
+                    "lane {i}: {got:?} does not hold {b:?}"
+                );
                 for a in 0..3 {
                     let step = pow2(q.exp[a]);
                     let slack = 2.0 * step + (b.max[a].abs() + b.min[a].abs()) * 1e-6;

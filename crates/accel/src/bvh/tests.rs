@@ -302,7 +302,11 @@ fn counters_count_the_traversal() {
             // At least two lanes per node except a lone leaf root; a tree of
             // `l` leaves has at most `l - 1` binary interior nodes, so fewer wide.
             assert!(info.nodes < info.leaves, "{info:?}");
-            let nodes = bvh.wide4_nodes().len() * 128 + bvh.wide8_nodes().len() * 256;
+            let nodes = match &bvh.form {
+                Form::Wide4(f) => 128 * f.nodes.len(),
+                Form::Wide8(f) => 256 * f.nodes.len(),
+                _ => unreachable!("width {width} is an exact wide form"),
+            };
             (nodes, info.nodes)
         };
         assert_eq!(info.nodes, interior, "width {width}");

@@ -191,15 +191,7 @@ impl<'a> Leaf<'a> {
     ) -> ControlFlow<()> {
         let (blocks, start) = match self.blocks {
             Some(b) if prims.kernel() == TriangleKernel::Watertight => b,
-            _ => {
-                for &id in self.ids {
-                    stats.prim_tested();
-                    if let Some(h) = prims.intersect(id, pr) {
-                        hit(h)?;
-                    }
-                }
-                return ControlFlow::Continue(());
-            }
+            _ => return by_id(prims, pr, stats, self.ids.iter().copied(), hit),
         };
         let end = start + self.ids.len();
         let mut spheres = false;
@@ -233,15 +225,29 @@ impl<'a> Leaf<'a> {
         }
         if spheres {
             let triangles = prims.triangles().len() as u32;
-            for &id in self.ids.iter().filter(|&&id| id >= triangles) {
-                stats.prim_tested();
-                if let Some(h) = prims.intersect(id, pr) {
-                    hit(h)?;
-                }
-            }
+            let ids = self.ids.iter().copied().filter(|&id| id >= triangles);
+            by_id(prims, pr, stats, ids, hit)?;
         }
         ControlFlow::Continue(())
     }
+}
+
+/// Tests `ids` one at a time with the set's own kernels, calling `hit` with each hit.
+#[inline(always)]
+fn by_id<S: Stats>(
+    prims: &PrimitiveSet,
+    pr: &PreparedRay,
+    stats: &mut S,
+    ids: impl Iterator<Item = u32>,
+    mut hit: impl FnMut(Hit) -> ControlFlow<()>,
+) -> ControlFlow<()> {
+    for id in ids {
+        stats.prim_tested();
+        if let Some(h) = prims.intersect(id, pr) {
+            hit(h)?;
+        }
+    }
+    ControlFlow::Continue(())
 }
 
 /// What a query does with the leaves a walk visits, and how far it still looks.
