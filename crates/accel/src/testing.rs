@@ -126,6 +126,39 @@ pub fn rays_for(prims: &PrimitiveSet, n: usize, seed: u64) -> Vec<Ray> {
         .collect()
 }
 
+/// Pairs of rays along the same lines, aimed at points inside `prims`' bounds from
+/// about two scene sizes away (`.0`) and from `distance` scene sizes away (`.1`), with
+/// the far origins put behind the near ones so that both meet the scene alike.
+pub fn near_and_far_rays(
+    prims: &PrimitiveSet,
+    n: usize,
+    distance: f32,
+    seed: u64,
+) -> (Vec<Ray>, Vec<Ray>) {
+    let b = prims.bounds();
+    let size = b.extent().max_element();
+    let mut rng = Pcg64Mcg::seed_from_u64(seed);
+    (0..n)
+        .map(|_| {
+            let target = point(&mut rng, &b);
+            let from = (unit_point(&mut rng) - Vec3::splat(0.5)).normalize_or(Vec3::X);
+            let dir = -from;
+            let near = target + from * (2.0 * size);
+            let far = near + from * (distance * size);
+            (Ray::new(near, dir), Ray::new(far, dir))
+        })
+        .unzip()
+}
+
+/// The primitive tests of the closest-hit queries of `rays`, in all.
+pub fn prims_tested<A: Accelerator>(accel: &A, rays: &[Ray]) -> u64 {
+    let mut c = crate::stats::Counters::default();
+    for r in rays {
+        accel.closest_hit(r, &mut c);
+    }
+    c.prims_tested
+}
+
 /// Rays that stress a cell walk over `b`: origins inside and outside, on cell-like
 /// boundaries (quarters of the box) and at vertices of `prims`, axis-parallel and
 /// diagonal directions with exact zero components, and finite `(tmin, tmax)`.

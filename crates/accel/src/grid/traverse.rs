@@ -2,8 +2,9 @@
 
 use super::Grid;
 use crate::prims::{PreparedRay, PrimitiveSet};
-use crate::spatial::{CellWalk, Tolerance};
+use crate::spatial::{CellWalk, Segment, Tolerance};
 use crate::stats::Stats;
+use raylab_geom::Aabb;
 use std::ops::ControlFlow;
 
 impl Grid<'_> {
@@ -19,6 +20,29 @@ impl Grid<'_> {
             // `as` saturates, so +∞ lands on the last cell too.
             (f as u32).min(self.res[a] - 1) as i32
         }
+    }
+
+    /// The cells on axis `a` whose extent meets `[lo, hi]`, as an inclusive range
+    /// clamped into the grid; compared against the stored boundaries, as the walk is.
+    fn span(&self, a: usize, lo: f32, hi: f32) -> (usize, usize) {
+        let p = &self.planes[a];
+        let n = self.res[a] as usize;
+        let first = p[1..=n].partition_point(|&x| x < lo).min(n - 1);
+        let last = p[..n].partition_point(|&x| x <= hi).saturating_sub(1);
+        (first, last.max(first))
+    }
+
+    /// The box of cell `(x, y, z)`.
+    fn cell_box(&self, i: [usize; 3]) -> Aabb {
+        let [x, y, z] = i;
+        Aabb::new(
+            raylab_geom::Vec3::new(self.planes[0][x], self.planes[1][y], self.planes[2][z]),
+            raylab_geom::Vec3::new(
+                self.planes[0][x + 1],
+                self.planes[1][y + 1],
+                self.planes[2][z + 1],
+            ),
+        )
     }
 
     /// The parameter where the ray meets boundary `i` of axis `a`.
@@ -37,11 +61,15 @@ impl CellWalk for Grid<'_> {
         &self.tol
     }
 
-    fn walk<S: Stats>(
+    fn root(&self) -> Aabb {
+        self.bounds
+    }
+
+    fn walk<S: Stats, const EMPTY: bool>(
         &self,
         pr: &PreparedRay,
         stats: &mut S,
-        mut visit: impl FnMut(&[u32], f32, &mut S) -> ControlFlow<()>,
+        mut visit: impl FnMut(&[u32], f32, f32, &mut S) -> ControlFlow<()>,
     ) -> ControlFlow<()> {
         if self.ids.is_empty() {
             return ControlFlow::Continue(());
@@ -70,6 +98,7 @@ impl CellWalk for Grid<'_> {
             }
         }
         let [nx, ny, nz] = self.res.map(|r| r as i32);
+        let mut t_enter = t_in;
         loop {
             stats.node_visited();
             // One cell step of the DDA, counted as one box test (see the k-d tree).
@@ -86,8 +115,11 @@ impl CellWalk for Grid<'_> {
             let (lo, hi) = (self.offsets[c] as usize, self.offsets[c + 1] as usize);
             if hi > lo {
                 stats.leaf_visited();
-                visit(&self.ids[lo..hi], t_exit, stats)?;
+                visit(&self.ids[lo..hi], t_enter, t_exit, stats)?;
+            } else if EMPTY {
+                visit(&[], t_enter, t_exit, stats)?;
             }
+            t_enter = t_exit;
             // t_out carries the slab test's conservative widening, so stopping when the
             // next boundary lies beyond it never drops a cell the ray reaches.
             if t_next[axis] > t_out || t_next[axis] == f32::INFINITY {
@@ -103,6 +135,38 @@ impl CellWalk for Grid<'_> {
                 idx[axis]
             };
             t_next[axis] = self.crossing(pr, axis, boundary, inv[axis]);
+        }
+        ControlFlow::Continue(())
+    }
+
+    fn cells_near<S: Stats>(
+        &self,
+        seg: &Segment,
+        stats: &mut S,
+        mut visit: impl FnMut(&[u32], &mut S) -> ControlFlow<()>,
+    ) -> ControlFlow<()> {
+        if self.ids.is_empty() {
+            return ControlFlow::Continue(());
+        }
+        // A cell entered within the segment holds the entry point, which lies in the
+        // segment's grown box.
+        let reach = seg.reach();
+        let span = [0, 1, 2].map(|a| self.span(a, reach.min[a], reach.max[a]));
+        for z in span[2].0..=span[2].1 {
+            for y in span[1].0..=span[1].1 {
+                for x in span[0].0..=span[0].1 {
+                    let c = x + self.res[0] as usize * (y + self.res[1] as usize * z);
+                    let (lo, hi) = (self.offsets[c] as usize, self.offsets[c + 1] as usize);
+                    if hi == lo {
+                        continue;
+                    }
+                    stats.box_tested();
+                    if seg.enters(&self.cell_box([x, y, z])) {
+                        stats.leaf_visited();
+                        visit(&self.ids[lo..hi], stats)?;
+                    }
+                }
+            }
         }
         ControlFlow::Continue(())
     }

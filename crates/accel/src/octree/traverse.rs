@@ -9,9 +9,9 @@
 //! state table) and each next child from the exit plane (Table 2).
 
 use super::build::child_cell;
-use super::{MAX_DEPTH, Octree, mid};
+use super::{MAX_DEPTH, Octree, OctreeNode, mid};
 use crate::prims::{PreparedRay, PrimitiveSet};
-use crate::spatial::{CellWalk, Tolerance};
+use crate::spatial::{CellWalk, Segment, Tolerance};
 use crate::stats::Stats;
 use raylab_geom::Aabb;
 use std::ops::ControlFlow;
@@ -104,11 +104,15 @@ impl CellWalk for Octree<'_> {
         &self.tol
     }
 
-    fn walk<S: Stats>(
+    fn root(&self) -> Aabb {
+        self.root
+    }
+
+    fn walk<S: Stats, const EMPTY: bool>(
         &self,
         pr: &PreparedRay,
         stats: &mut S,
-        mut visit: impl FnMut(&[u32], f32, &mut S) -> ControlFlow<()>,
+        mut visit: impl FnMut(&[u32], f32, f32, &mut S) -> ControlFlow<()>,
     ) -> ControlFlow<()> {
         let Some(top) = self.top else {
             return ControlFlow::Continue(());
@@ -162,10 +166,12 @@ impl CellWalk for Octree<'_> {
                         tm,
                     };
                     depth += 1;
-                } else if node.count > 0 {
-                    stats.leaf_visited();
-                    let ids = &self.ids[node.first as usize..(node.first + node.count) as usize];
-                    visit(ids, t1[0].min(t1[1]).min(t1[2]), stats)?;
+                } else if node.count > 0 || EMPTY {
+                    let (enter, exit) = (t0[0].max(t0[1]).max(t0[2]), t1[0].min(t1[1]).min(t1[2]));
+                    if node.count > 0 {
+                        stats.leaf_visited();
+                    }
+                    visit(self.leaf_ids(node), enter, exit, stats)?;
                 }
             }
             if depth == 0 {
@@ -198,5 +204,55 @@ impl CellWalk for Octree<'_> {
             let child = self.groups[f.group as usize].0[real];
             pending = Some((child, child_cell(&f.cell, real), ct0, ct1));
         }
+    }
+
+    fn cells_near<S: Stats>(
+        &self,
+        seg: &Segment,
+        stats: &mut S,
+        mut visit: impl FnMut(&[u32], &mut S) -> ControlFlow<()>,
+    ) -> ControlFlow<()> {
+        match self.top {
+            Some(top) => self.near(top, &self.root, seg, stats, &mut visit),
+            None => ControlFlow::Continue(()),
+        }
+    }
+}
+
+impl Octree<'_> {
+    /// The primitive ids of a leaf.
+    #[inline]
+    fn leaf_ids(&self, leaf: OctreeNode) -> &[u32] {
+        &self.ids[leaf.first as usize..(leaf.first + leaf.count) as usize]
+    }
+
+    /// [`CellWalk::cells_near`] below `node`, whose cell is `cell`: depth first through
+    /// every child whose cell the segment meets, to the leaves it enters.
+    fn near<S: Stats>(
+        &self,
+        node: OctreeNode,
+        cell: &Aabb,
+        seg: &Segment,
+        stats: &mut S,
+        visit: &mut impl FnMut(&[u32], &mut S) -> ControlFlow<()>,
+    ) -> ControlFlow<()> {
+        stats.node_visited();
+        stats.box_tested();
+        if !seg.meets(cell) {
+            return ControlFlow::Continue(());
+        }
+        if !node.is_interior() {
+            if node.count > 0 && seg.enters(cell) {
+                stats.leaf_visited();
+                visit(self.leaf_ids(node), stats)?;
+            }
+            return ControlFlow::Continue(());
+        }
+        for (i, &child) in self.groups[node.first as usize].0.iter().enumerate() {
+            if child.is_interior() || child.count > 0 {
+                self.near(child, &child_cell(cell, i), seg, stats, visit)?;
+            }
+        }
+        ControlFlow::Continue(())
     }
 }

@@ -1,7 +1,7 @@
 //! What the grid and the octree share: the margin that keeps cell assignment
-//! conservative under rounding, the fallback for rays whose origin is too far away for
-//! that margin, per-ray mailboxes, and the three queries written once over a
-//! front-to-back walk of cells.
+//! conservative under rounding, the walk of rays whose origin is too far away for that
+//! margin, per-ray mailboxes, and the three queries written once over a front-to-back
+//! walk of cells.
 //!
 //! # Why the answers are the naive structure's, bit for bit
 //! Both structures call [`PrimitiveSet::intersect`] with the original ray, so a
@@ -18,7 +18,12 @@
 //!   (inclusive): every primitive that could be closer, or tie at that `t` with a smaller
 //!   id, lies in a cell already walked.
 //! - Those error bounds grow with the distance of the ray origin, so a ray whose origin
-//!   lies beyond [`Tolerance::origin_limit`] is answered by testing every primitive.
+//!   lies beyond [`Tolerance::origin_limit`] is walked another way ([`far_walk`]): the
+//!   kernel may then report a hit up to a tube radius `r` ([`Tolerance::tube`], the same
+//!   error bound at the ray's own origin) away from a primitive, so every cell within `r`
+//!   of the ray is visited. The ray is first moved, in f64, to where it enters the root
+//!   box grown by `r`, so that walking it carries only the rounding of a ray near the
+//!   scene; the primitives are still tested with the original ray.
 //!
 //! The one thing the margin cannot cover is a hit whose `t` the kernel itself gets badly
 //! wrong: a ray grazing a triangle at an angle below about `1/500` rad moves the reported
@@ -42,13 +47,24 @@ const MARGIN_SCALE: f32 = 1.0 / 32768.0;
 /// crossings depends on two of them): `32·(15 + 1) = 512` is the margin.
 const ORIGIN_LIMIT: f32 = 15.0;
 
+/// Units of roundoff of `|origin| + scale` that the kernel alone may move a primitive
+/// by, as its rounding sees it: the watertight test (Woop et al. 2013) rounds each
+/// vertex's translation to the origin once and its shear about four times (the shear
+/// factors are at most 1, so sheared and world errors agree), and the sign of each edge
+/// function is that of the exact one for inputs off by about two more; 16 is twice those
+/// seven. A far ray is walked near the scene, so the traversal's own error, which the
+/// margin also covers, does not grow with its origin.
+const KERNEL_ERROR: f64 = 16.0;
+
 /// The margin and the origin limit of one structure, derived from its primitives' bounds.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct Tolerance {
     /// How far outside a cell a primitive may be and still be assigned to it.
     pub margin: f32,
-    /// Rays whose origin has a coordinate larger than this are answered by brute force.
+    /// Rays whose origin has a coordinate larger than this are walked by [`far_walk`].
     pub origin_limit: f32,
+    /// The largest coordinate magnitude of the primitives.
+    scale: f32,
 }
 
 impl Tolerance {
@@ -63,7 +79,17 @@ impl Tolerance {
             // A scene that is one point at the origin still gets cells of non-zero size.
             margin: (scale * MARGIN_SCALE).max(f32::MIN_POSITIVE),
             origin_limit: scale * ORIGIN_LIMIT,
+            scale,
         }
+    }
+
+    /// How far from a primitive the kernel may report a hit of `ray`, never less than the
+    /// margin.
+    pub fn tube(&self, ray: &Ray) -> f32 {
+        let reach = ray.origin.abs().max_element() as f64 + self.scale as f64;
+        let r = KERNEL_ERROR * (f32::EPSILON as f64 / 2.0) * reach;
+        // Rounded up, so that the f32 radius is no smaller than the bound.
+        ((r as f32).next_up()).max(self.margin)
     }
 
     /// `bounds` grown by the margin on every side.
@@ -164,15 +190,169 @@ pub(crate) trait CellWalk {
     /// The margin the cells were built with.
     fn tolerance(&self) -> &Tolerance;
 
-    /// Calls `visit` with the primitive ids of every non-empty cell the ray crosses in
-    /// `(tmin, tmax)`, front to back, with the parameter where the ray leaves the cell,
-    /// until `visit` breaks. Exits never decrease from one cell to the next.
-    fn walk<S: Stats>(
+    /// The box every cell lies in: the primitives' bounds padded by the margin (the
+    /// octree's cube around them); empty when there are no primitives.
+    fn root(&self) -> Aabb;
+
+    /// Calls `visit` with the primitive ids of every cell the ray crosses in
+    /// `(tmin, tmax)`, front to back, with the parameters where the ray enters and
+    /// leaves the cell, until `visit` breaks. Exits never decrease from one cell to the
+    /// next. Empty cells are skipped unless `EMPTY`, which [`far_walk`] needs to cover
+    /// the whole ray.
+    fn walk<S: Stats, const EMPTY: bool>(
         &self,
         pr: &PreparedRay,
         stats: &mut S,
-        visit: impl FnMut(&[u32], f32, &mut S) -> ControlFlow<()>,
+        visit: impl FnMut(&[u32], f32, f32, &mut S) -> ControlFlow<()>,
     ) -> ControlFlow<()>;
+
+    /// Calls `visit` with the primitive ids of every non-empty cell that `seg`
+    /// [enters](Segment::enters), in any order, until `visit` breaks.
+    fn cells_near<S: Stats>(
+        &self,
+        seg: &Segment,
+        stats: &mut S,
+        visit: impl FnMut(&[u32], &mut S) -> ControlFlow<()>,
+    ) -> ControlFlow<()>;
+}
+
+/// The part `[t0, t1]` of a ray walked by [`far_walk`], and the tube radius around it.
+pub(crate) struct Segment<'a> {
+    pub pr: &'a PreparedRay,
+    pub t0: f32,
+    pub t1: f32,
+    pub r: f32,
+}
+
+impl Segment<'_> {
+    /// Whether the segment meets `cell` grown by the tube radius on every side.
+    #[inline]
+    pub fn meets(&self, cell: &Aabb) -> bool {
+        grown(cell, self.r)
+            .intersect(&self.pr.boxes, self.t0, self.t1)
+            .is_some()
+    }
+
+    /// Whether the ray first meets `cell` grown by the tube radius within the segment.
+    /// The segments of one walk follow each other from parameter 0, and this entry is
+    /// computed the same way in each, so every cell the ray meets is entered in one
+    /// segment (two, when its entry is a shared end) and visited once, not again by
+    /// every later segment it is near.
+    #[inline]
+    pub fn enters(&self, cell: &Aabb) -> bool {
+        grown(cell, self.r)
+            .intersect(&self.pr.boxes, 0.0, f32::INFINITY)
+            .is_some_and(|(t, _)| self.t0 <= t && t <= self.t1)
+    }
+
+    /// The segment's bounding box grown by the tube radius. Its end points are rounded
+    /// near the scene, by far less than the radius.
+    pub fn reach(&self) -> Aabb {
+        let ray = &self.pr.ray;
+        grown(
+            &Aabb::from_points([ray.at(self.t0), ray.at(self.t1)]),
+            self.r,
+        )
+    }
+}
+
+/// `b` grown by `r` on every side.
+#[inline]
+fn grown(b: &Aabb, r: f32) -> Aabb {
+    Aabb::new(b.min - glam::Vec3::splat(r), b.max + glam::Vec3::splat(r))
+}
+
+/// `x` rounded to an `f32` no larger than it.
+#[inline]
+fn round_down(x: f64) -> f32 {
+    let f = x as f32;
+    if f as f64 > x { f.next_down() } else { f }
+}
+
+/// `x` rounded to an `f32` no smaller than it.
+#[inline]
+fn round_up(x: f64) -> f32 {
+    let f = x as f32;
+    if (f as f64) < x { f.next_up() } else { f }
+}
+
+/// Walks a ray whose origin is beyond the origin limit: `visit` gets the ids of every
+/// cell within the tube radius of the ray, each with a cutoff in the original ray's
+/// parameter that plays the part of a near walk's cell exit — once the best hit is at or
+/// before the cutoff, no untested primitive can report a nearer or tying one.
+///
+/// The ray is moved, in f64, to where it enters the root grown by the tube radius `r`
+/// (no primitive lies within `r` of the ray before that) and walked there, empty cells
+/// included, so that its segments cover every parameter until it leaves. Each segment
+/// then visits the cells that come within `r` of it ([`CellWalk::cells_near`]).
+///
+/// The kernel tests the original ray against what its rounding makes of a primitive: a
+/// copy moved by at most `r` on each axis, so a hit at parameter `t` has its primitive
+/// within `r` of the ray's point at `t`. The `t` itself is rounded, by a few units of
+/// roundoff of the distance travelled, which `slack = r/|d|∞` covers many times over. A
+/// segment's cutoff is its start less the slack: once the best hit is at or before it,
+/// every segment a nearer or tying hit could come from has been visited whole.
+fn far_walk<W: CellWalk, S: Stats>(
+    w: &W,
+    ray: &Ray,
+    stats: &mut S,
+    mut visit: impl FnMut(&[u32], f32, &mut S) -> ControlFlow<()>,
+) -> ControlFlow<()> {
+    let root = w.root();
+    if root.is_empty() {
+        return ControlFlow::Continue(());
+    }
+    let r = w.tolerance().tube(ray);
+    let reach = grown(&root, r);
+    let o = ray.origin.as_dvec3();
+    let d = ray.dir.as_dvec3();
+    let slack = r as f64 / d.abs().max_element();
+    let (mut t0, mut t1) = (ray.tmin as f64 - slack, ray.tmax as f64 + slack);
+    stats.box_tested();
+    for a in 0..3 {
+        let (lo, hi) = (reach.min[a] as f64, reach.max[a] as f64);
+        if d[a] == 0.0 {
+            if !(lo <= o[a] && o[a] <= hi) {
+                return ControlFlow::Continue(());
+            }
+            continue;
+        }
+        let (ta, tb) = ((lo - o[a]) / d[a], (hi - o[a]) / d[a]);
+        t0 = t0.max(ta.min(tb));
+        t1 = t1.min(ta.max(tb));
+    }
+    if !(t0 <= t1) {
+        return ControlFlow::Continue(());
+    }
+    let moved = PreparedRay::new(&Ray {
+        origin: (o + d * t0).as_vec3(),
+        dir: ray.dir,
+        tmin: 0.0,
+        tmax: round_up(t1 - t0),
+    });
+    // The moved origin is rounded to f32 near the scene: off the exact line by an ulp
+    // of the root's coordinates, far inside `r`.
+    let mut covered = 0.0f32;
+    let mut segment = |from: f32, to: f32, stats: &mut S| {
+        let cutoff = round_down(t0 + from as f64 - slack);
+        let seg = Segment {
+            pr: &moved,
+            t0: from,
+            t1: to,
+            r,
+        };
+        w.cells_near(&seg, stats, |ids, stats| visit(ids, cutoff, stats))
+    };
+    w.walk::<S, true>(&moved, stats, |_, _, exit, stats| {
+        let to = exit.max(covered);
+        segment(covered, to, stats)?;
+        covered = to;
+        ControlFlow::Continue(())
+    })?;
+    if covered < moved.ray.tmax {
+        segment(covered, moved.ray.tmax, stats)?;
+    }
+    ControlFlow::Continue(())
 }
 
 /// Closest hit over a walk; `MAILBOX` skips primitives tested in an earlier cell.
@@ -184,11 +364,8 @@ pub(crate) fn closest_hit<W: CellWalk, S: Stats, const MAILBOX: bool>(
     let prims = w.prims();
     let pr = PreparedRay::new(ray);
     let mut best = None;
-    if !w.tolerance().covers(ray) {
-        return crate::naive::closest_exhaustive(prims, &pr, stats);
-    }
     let mut mailbox = CellMailbox::new();
-    let _ = w.walk(&pr, stats, |ids, t_exit, stats| {
+    let mut visit = |ids: &[u32], t_exit: f32, stats: &mut S| {
         for &id in ids {
             if MAILBOX && mailbox.seen(id) {
                 continue;
@@ -204,7 +381,14 @@ pub(crate) fn closest_hit<W: CellWalk, S: Stats, const MAILBOX: bool>(
             Some(b) if b.t <= t_exit => ControlFlow::Break(()),
             _ => ControlFlow::Continue(()),
         }
-    });
+    };
+    let _ = if w.tolerance().covers(ray) {
+        w.walk::<S, false>(&pr, stats, |ids, _, t_exit, stats| {
+            visit(ids, t_exit, stats)
+        })
+    } else {
+        far_walk(w, ray, stats, visit)
+    };
     best
 }
 
@@ -217,13 +401,10 @@ pub(crate) fn for_each_hit<W: CellWalk, S: Stats, const MAILBOX: bool>(
 ) -> ControlFlow<()> {
     let prims = w.prims();
     let pr = PreparedRay::new(ray);
-    if !w.tolerance().covers(ray) {
-        return crate::naive::each_exhaustive(prims, &pr, stats, &mut f);
-    }
     let mut mailbox = CellMailbox::new();
     // The mailbox forgets on collisions, so it cannot be what keeps reports unique.
     let mut reported = Reported::new();
-    w.walk(&pr, stats, |ids, _, stats| {
+    let mut visit = |ids: &[u32], _: f32, stats: &mut S| {
         for &id in ids {
             if MAILBOX && mailbox.seen(id) {
                 continue;
@@ -236,7 +417,14 @@ pub(crate) fn for_each_hit<W: CellWalk, S: Stats, const MAILBOX: bool>(
             }
         }
         ControlFlow::Continue(())
-    })
+    };
+    if w.tolerance().covers(ray) {
+        w.walk::<S, false>(&pr, stats, |ids, _, t_exit, stats| {
+            visit(ids, t_exit, stats)
+        })
+    } else {
+        far_walk(w, ray, stats, visit)
+    }
 }
 
 /// Any hit over a walk: the first primitive hit ends it, so no set of reports is kept.
@@ -247,14 +435,8 @@ pub(crate) fn any_hit<W: CellWalk, S: Stats, const MAILBOX: bool>(
 ) -> bool {
     let prims = w.prims();
     let pr = PreparedRay::new(ray);
-    if !w.tolerance().covers(ray) {
-        return (0..prims.len() as u32).any(|id| {
-            stats.prim_tested();
-            prims.intersect(id, &pr).is_some()
-        });
-    }
     let mut mailbox = CellMailbox::new();
-    w.walk(&pr, stats, |ids, _, stats| {
+    let mut visit = |ids: &[u32], _: f32, stats: &mut S| {
         for &id in ids {
             if MAILBOX && mailbox.seen(id) {
                 continue;
@@ -265,7 +447,14 @@ pub(crate) fn any_hit<W: CellWalk, S: Stats, const MAILBOX: bool>(
             }
         }
         ControlFlow::Continue(())
-    })
+    };
+    if w.tolerance().covers(ray) {
+        w.walk::<S, false>(&pr, stats, |ids, _, t_exit, stats| {
+            visit(ids, t_exit, stats)
+        })
+    } else {
+        far_walk(w, ray, stats, visit)
+    }
     .is_break()
 }
 
