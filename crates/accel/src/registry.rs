@@ -259,7 +259,7 @@ pub const BUILTIN: &[Entry] = &[
     },
     Entry {
         name: "grid",
-        summary: "uniform grid, density rule, 3D-DDA (Amanatides & Woo 1987)",
+        summary: "uniform grid, density rule, 3D-DDA (Amanatides & Woo 1987); levels=2 refines dense cells",
         params: &[
             ParamSpec {
                 key: "lambda",
@@ -277,8 +277,17 @@ pub const BUILTIN: &[Entry] = &[
                 kind: ParamKind::Switch,
                 only_when: None,
             },
+            ParamSpec {
+                key: "levels",
+                default: ParamValue::Int(grid::DEFAULT_LEVELS as i64),
+                kind: ParamKind::Int {
+                    min: 1,
+                    max: grid::MAX_LEVELS as i64,
+                },
+                only_when: None,
+            },
         ],
-        forms: &[],
+        forms: &["levels=2"],
         in_all: true,
         own_kernels: true,
         build: |c, prims| {
@@ -286,6 +295,7 @@ pub const BUILTIN: &[Entry] = &[
                 prims,
                 c.float("lambda"),
                 c.switch("mailbox"),
+                c.int("levels") as u32,
             )))
         },
     },
@@ -589,7 +599,7 @@ mod tests {
             }
         }
         let forms = AccelConfig::all_forms();
-        assert_eq!(forms.len(), AccelConfig::all().len() + 4);
+        assert_eq!(forms.len(), AccelConfig::all().len() + 5);
         assert_eq!(
             forms[forms.len() - 4].label(),
             "bvh:builder=binned,bins=16,leaf=4,width=2,isa=auto,quantized=off"

@@ -1,6 +1,6 @@
 //! Building the grid: the resolution, the cell boundaries, and the cell lists.
 
-use super::{Grid, MAX_CELLS, MAX_REFS_PER_PRIM};
+use super::{DENSE_CELL, Grid, MAX_CELLS, MAX_REFS_PER_PRIM, NO_SUB};
 use crate::prims::{PrimRef, PrimitiveSet};
 use crate::spatial::Tolerance;
 use raylab_geom::{Aabb, Vec3};
@@ -50,7 +50,7 @@ pub fn resolution(bounds: &Aabb, n: usize, lambda: f32) -> [u32; 3] {
 }
 
 /// Builds the grid; see [`Grid::build`].
-pub(super) fn build(prims: &PrimitiveSet, lambda: f32, mailbox: bool) -> Grid<'_> {
+pub(super) fn build(prims: &PrimitiveSet, lambda: f32, mailbox: bool, levels: u32) -> Grid<'_> {
     let tol = Tolerance::of(&prims.bounds());
     if prims.is_empty() {
         return Grid {
@@ -63,60 +63,149 @@ pub(super) fn build(prims: &PrimitiveSet, lambda: f32, mailbox: bool) -> Grid<'_
             offsets: vec![],
             ids: vec![],
             mailbox,
+            sub_of: vec![],
+            subs: vec![],
         };
     }
     let bounds = tol.pad(&prims.bounds());
-    let limit = MAX_REFS_PER_PRIM.saturating_mul(prims.len());
-    let mut res = resolution(&prims.bounds(), prims.len(), lambda);
-    // (cell, id) pairs in id order, then a counting sort: each cell's ids stay ascending.
-    // Too many pairs: halve the resolution and start again; one cell holds each
-    // primitive once, so this ends.
-    let (planes, pairs) = loop {
-        let planes = [0, 1, 2].map(|a| boundaries(bounds.min[a], bounds.max[a], res[a]));
-        let layout = CellLayout {
-            planes: &planes,
-            res,
-            margin: tol.margin,
-            bounds,
-        };
-        let mut pairs: Vec<(u32, u32)> = Vec::with_capacity(prims.len());
-        let fits = (0..prims.len() as u32).all(|id| {
-            layout.cells_of(prims, id, |cell| pairs.push((cell, id)));
-            pairs.len() <= limit
-        });
-        if fits || res == [1; 3] {
-            break (planes, pairs);
-        }
-        res = res.map(|r| r.div_ceil(2));
-    };
-    let inv_cell = Vec3::from_array([0, 1, 2].map(|a| res[a] as f32 / bounds.extent()[a]));
-    let cells = res.iter().map(|&r| r as usize).product::<usize>();
-    let mut offsets = vec![0u32; cells + 1];
-    for &(c, _) in &pairs {
-        offsets[c as usize + 1] += 1;
-    }
-    for c in 0..cells {
-        offsets[c + 1] = offsets[c]
-            .checked_add(offsets[c + 1])
-            .expect("grid: more than 2^32 primitive references");
-    }
-    let mut fill = offsets.clone();
-    let mut ids = vec![0u32; pairs.len()];
-    for (c, id) in pairs {
-        let slot = &mut fill[c as usize];
-        ids[*slot as usize] = id;
-        *slot += 1;
-    }
-    Grid {
+    let all: Vec<u32> = (0..prims.len() as u32).collect();
+    let res = resolution(&prims.bounds(), prims.len(), lambda);
+    let plan = Plan {
         prims,
         tol,
-        bounds,
-        res,
-        inv_cell,
-        planes,
-        offsets,
-        ids,
+        lambda,
         mailbox,
+    };
+    let region = Region {
+        cells: bounds,
+        clip: bounds,
+    };
+    plan.grid(region, &all, res, levels)
+}
+
+/// What every level of one grid is built with.
+#[derive(Clone, Copy)]
+struct Plan<'p> {
+    prims: &'p PrimitiveSet,
+    tol: Tolerance,
+    lambda: f32,
+    mailbox: bool,
+}
+
+/// Where a grid's cells lie: `cells` is split into the cells, and triangles are clipped
+/// to slabs and columns of `clip` (the cells' box padded by the margin for a grid that
+/// refines one cell of another, so that what lies within the margin of the refined cell
+/// still reaches the sub-cells beside it).
+#[derive(Clone, Copy)]
+struct Region {
+    cells: Aabb,
+    clip: Aabb,
+}
+
+impl<'p> Plan<'p> {
+    /// The grid over `region` of the primitives `ids` (ascending), about `res` cells,
+    /// and, when `levels > 1`, a grid of its own in every cell holding more than
+    /// [`DENSE_CELL`] of them.
+    fn grid(self, region: Region, ids: &[u32], mut res: [u32; 3], levels: u32) -> Grid<'p> {
+        let Self {
+            prims,
+            tol,
+            mailbox,
+            ..
+        } = self;
+        let bounds = region.cells;
+        let limit = MAX_REFS_PER_PRIM.saturating_mul(ids.len());
+        // (cell, id) pairs in id order, then a counting sort: each cell's ids stay
+        // ascending. Too many pairs: halve the resolution and start again; one cell
+        // holds each primitive once, so this ends.
+        let (planes, pairs) = loop {
+            let planes = [0, 1, 2].map(|a| boundaries(bounds.min[a], bounds.max[a], res[a]));
+            let layout = CellLayout {
+                planes: &planes,
+                res,
+                margin: tol.margin,
+                bounds: region.clip,
+            };
+            let mut pairs: Vec<(u32, u32)> = Vec::with_capacity(ids.len());
+            let fits = ids.iter().all(|&id| {
+                layout.cells_of(prims, id, |cell| pairs.push((cell, id)));
+                pairs.len() <= limit
+            });
+            if fits || res == [1; 3] {
+                break (planes, pairs);
+            }
+            res = res.map(|r| r.div_ceil(2));
+        };
+        let inv_cell = Vec3::from_array([0, 1, 2].map(|a| res[a] as f32 / bounds.extent()[a]));
+        let cells = res.iter().map(|&r| r as usize).product::<usize>();
+        let mut offsets = vec![0u32; cells + 1];
+        for &(c, _) in &pairs {
+            offsets[c as usize + 1] += 1;
+        }
+        for c in 0..cells {
+            offsets[c + 1] = offsets[c]
+                .checked_add(offsets[c + 1])
+                .expect("grid: more than 2^32 primitive references");
+        }
+        let mut fill = offsets.clone();
+        let mut ids = vec![0u32; pairs.len()];
+        for (c, id) in pairs {
+            let slot = &mut fill[c as usize];
+            ids[*slot as usize] = id;
+            *slot += 1;
+        }
+        let mut grid = Grid {
+            prims,
+            tol,
+            bounds,
+            res,
+            inv_cell,
+            planes,
+            offsets,
+            ids,
+            mailbox,
+            sub_of: vec![],
+            subs: vec![],
+        };
+        if levels > 1 {
+            self.refine(&mut grid, levels - 1);
+        }
+        grid
+    }
+
+    /// Gives every cell of `grid` holding more than [`DENSE_CELL`] primitives a grid of
+    /// its own with `levels` levels, by the same density rule over its primitives, and
+    /// drops those cells' lists from `grid`'s, which then only the sub-grid walks.
+    fn refine(self, grid: &mut Grid<'p>, levels: u32) {
+        let cells = grid.cells();
+        let mut sub_of = vec![NO_SUB; cells];
+        let mut subs = Vec::new();
+        let mut offsets = Vec::with_capacity(cells + 1);
+        let mut ids = Vec::with_capacity(grid.ids.len());
+        offsets.push(0);
+        let [nx, ny, _] = grid.res.map(|r| r as usize);
+        for (c, sub) in sub_of.iter_mut().enumerate() {
+            let list = &grid.ids[grid.offsets[c] as usize..grid.offsets[c + 1] as usize];
+            if list.len() > DENSE_CELL {
+                let cell = grid.cell_box([c % nx, c / nx % ny, c / (nx * ny)]);
+                let region = Region {
+                    cells: cell,
+                    clip: self.tol.pad(&cell),
+                };
+                let res = resolution(&cell, list.len(), self.lambda);
+                *sub = subs.len() as u32;
+                subs.push(self.grid(region, list, res, levels));
+            } else {
+                ids.extend_from_slice(list);
+            }
+            offsets.push(ids.len() as u32);
+        }
+        if !subs.is_empty() {
+            grid.sub_of = sub_of;
+            grid.subs = subs;
+            grid.offsets = offsets;
+            grid.ids = ids;
+        }
     }
 }
 

@@ -1,5 +1,10 @@
 //! The uniform grid: a resolution from the density rule, compact cell lists, and the
 //! 3D-DDA of Amanatides & Woo 1987 ("A Fast Voxel Traversal Algorithm for Ray Tracing").
+//! With `levels > 1` it is a hierarchical grid: each dense cell holds a grid of its own,
+//! walked by the same DDA over the ray's interval in that cell (Jevans & Wyvill 1989,
+//! "Adaptive voxel subdivision for ray tracing"; Kalojanni et al. 2009 build two-level
+//! grids the same way on the GPU), so that a small dense object in a large sparse scene
+//! (the teapot in a stadium) is not tested as a handful of crowded cells.
 //!
 //! [`build`] turns the primitive set into cells; [`traverse`] walks them. Exactness
 //! against the naive structure rests on the margin of [`crate::spatial`].
@@ -39,6 +44,20 @@ pub const DEFAULT_LAMBDA: f32 = 2.0;
 /// experiment has both rows).
 pub const DEFAULT_MAILBOX: bool = true;
 
+/// Default number of levels: one, the uniform grid.
+pub const DEFAULT_LEVELS: u32 = 1;
+
+/// The most levels a hierarchical grid may have.
+pub const MAX_LEVELS: u32 = 4;
+
+/// A cell holding more primitives than this gets a grid of its own when levels remain:
+/// fewer would make sub-grids of one or two cells per axis, which cost a DDA setup and
+/// save no test.
+pub const DENSE_CELL: usize = 16;
+
+/// The `sub_of` entry of a cell that has no grid of its own.
+const NO_SUB: u32 = u32::MAX;
+
 /// The most cells a grid may have, whatever λ asks for: 2^24 cells keep the offsets
 /// array at 64 MiB.
 pub const MAX_CELLS: usize = 1 << 24;
@@ -56,7 +75,8 @@ pub const MAX_REFS_PER_PRIM: usize = 64;
 /// Layout: cell `(x, y, z)` has index `x + nx·(y + ny·z)`; its primitive ids are
 /// `ids[offsets[c]..offsets[c + 1]]`, ascending. Cell boundaries are stored per axis
 /// (`planes[a]`, `n_a + 1` values) so that building and walking compare against the
-/// very same numbers.
+/// very same numbers. A cell refined by a grid of its own (`subs[sub_of[c]]`, whose
+/// boundaries start and end on the cell's) has an empty list here.
 #[derive(Clone, Debug)]
 pub struct Grid<'p> {
     prims: &'p PrimitiveSet,
@@ -70,12 +90,17 @@ pub struct Grid<'p> {
     offsets: Vec<u32>,
     ids: Vec<u32>,
     mailbox: bool,
+    /// Per cell, the index in `subs` of the grid refining it, or `NO_SUB`; empty when
+    /// no cell is refined.
+    sub_of: Vec<u32>,
+    subs: Vec<Grid<'p>>,
 }
 
 impl<'p> Grid<'p> {
-    /// Builds a grid with about `lambda` cells per primitive, mailboxing on or off.
-    pub fn build(prims: &'p PrimitiveSet, lambda: f32, mailbox: bool) -> Self {
-        build::build(prims, lambda, mailbox)
+    /// Builds a grid with about `lambda` cells per primitive, mailboxing on or off, and
+    /// `levels` levels (1 for a uniform grid; clamped to [`MAX_LEVELS`]).
+    pub fn build(prims: &'p PrimitiveSet, lambda: f32, mailbox: bool, levels: u32) -> Self {
+        build::build(prims, lambda, mailbox, levels.clamp(1, MAX_LEVELS))
     }
 
     /// Cells on each axis.
@@ -83,11 +108,49 @@ impl<'p> Grid<'p> {
         self.res
     }
 
+    /// Cells of the top level.
     pub fn cells(&self) -> usize {
         self.offsets.len().saturating_sub(1)
     }
 
-    /// The primitive ids of cell `(x, y, z)`.
+    /// The grids refining dense cells (empty for a uniform grid).
+    pub fn subgrids(&self) -> &[Grid<'p>] {
+        &self.subs
+    }
+
+    /// The sub-grid refining cell index `c`, if any.
+    #[inline]
+    fn sub(&self, c: usize) -> Option<&Grid<'p>> {
+        match self.sub_of.get(c) {
+            Some(&s) if s != NO_SUB => Some(&self.subs[s as usize]),
+            _ => None,
+        }
+    }
+
+    /// Cells, non-empty leaf cells, primitive references, levels and bytes of this
+    /// grid and every grid below it.
+    fn totals(&self) -> (u64, u64, u64, u32, u64) {
+        let planes: usize = self.planes.iter().map(Vec::len).sum();
+        let own = 4 * (self.offsets.len() + self.ids.len() + planes + self.sub_of.len());
+        let mut t = (
+            self.cells() as u64,
+            self.offsets.windows(2).filter(|w| w[1] > w[0]).count() as u64,
+            self.ids.len() as u64,
+            1,
+            (std::mem::size_of::<Self>() + own) as u64,
+        );
+        for s in &self.subs {
+            let (cells, leaves, refs, levels, bytes) = s.totals();
+            t.0 += cells;
+            t.1 += leaves;
+            t.2 += refs;
+            t.3 = t.3.max(levels + 1);
+            t.4 += bytes;
+        }
+        t
+    }
+
+    /// The primitive ids of top-level cell `(x, y, z)` (empty for a refined cell).
     pub fn cell(&self, x: u32, y: u32, z: u32) -> &[u32] {
         let c = (x + self.res[0] * (y + self.res[1] * z)) as usize;
         &self.ids[self.offsets[c] as usize..self.offsets[c + 1] as usize]
@@ -129,15 +192,13 @@ impl Accelerator for Grid<'_> {
     }
 
     fn info(&self) -> BuildInfo {
-        let non_empty = self.offsets.windows(2).filter(|w| w[1] > w[0]).count();
-        let planes: usize = self.planes.iter().map(Vec::len).sum();
+        let (cells, leaves, prim_refs, levels, bytes) = self.totals();
         BuildInfo {
-            nodes: self.cells() as u64,
-            leaves: non_empty as u64,
-            prim_refs: self.ids.len() as u64,
-            max_depth: 0,
-            bytes: (std::mem::size_of::<Self>()
-                + 4 * (self.offsets.len() + self.ids.len() + planes)) as u64,
+            nodes: cells,
+            leaves,
+            prim_refs,
+            max_depth: levels - 1,
+            bytes,
             build_time: Duration::ZERO,
             sah_cost: None,
             isa: None,

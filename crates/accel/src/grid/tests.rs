@@ -46,7 +46,7 @@ fn resolution_is_clamped_to_the_cell_budget() {
 #[test]
 fn cell_lists_are_compact_sorted_and_cover_every_primitive() {
     let prims = PrimitiveSet::new(soup(500, 0.1, 1), spheres(20, 1)).unwrap();
-    let g = Grid::build(&prims, 2.0, true);
+    let g = Grid::build(&prims, 2.0, true, 1);
     assert_eq!(g.offsets.len(), g.cells() + 1);
     assert!(g.offsets.windows(2).all(|w| w[0] <= w[1]));
     assert_eq!(*g.offsets.last().unwrap() as usize, g.ids.len());
@@ -71,7 +71,7 @@ fn cell_lists_are_compact_sorted_and_cover_every_primitive() {
 #[test]
 fn every_point_of_a_triangle_is_in_the_cell_that_contains_it() {
     let prims = PrimitiveSet::new(soup(300, 0.3, 2), vec![]).unwrap();
-    let g = Grid::build(&prims, 4.0, true);
+    let g = Grid::build(&prims, 4.0, true, 1);
     let mut rng = Pcg64Mcg::seed_from_u64(3);
     for (id, t) in prims.triangles().iter().enumerate() {
         for _ in 0..40 {
@@ -97,7 +97,7 @@ fn clipping_keeps_a_big_triangle_out_of_cells_it_misses() {
         Vec3::new(0.0, 1.0, 1.0),
     ));
     let prims = PrimitiveSet::new(tris, vec![]).unwrap();
-    let g = Grid::build(&prims, 4.0, true);
+    let g = Grid::build(&prims, 4.0, true, 1);
     let big = prims.len() as u32 - 1;
     let cells_with_big = g.ids.iter().filter(|&&i| i == big).count();
     let [nx, ny, nz] = g.resolution();
@@ -119,7 +119,7 @@ fn copies_of_a_scene_wide_triangle_are_kept_within_the_reference_budget() {
         Vec3::new(0.0, 1.0, -0.5),
     );
     let prims = PrimitiveSet::new(vec![tri; 20_000], vec![]).unwrap();
-    let g = Grid::build(&prims, 2.0, true);
+    let g = Grid::build(&prims, 2.0, true, 1);
     assert!(
         g.ids.len() <= MAX_REFS_PER_PRIM * prims.len(),
         "{}",
@@ -135,7 +135,7 @@ fn matches_naive_on_tricky_rays_with_mailbox_on_and_off() {
     let rays = tricky_rays(&prims, &prims.bounds(), 1500, 7);
     for lambda in [0.5, 2.0, 8.0] {
         for mailbox in [true, false] {
-            let g = Grid::build(&prims, lambda, mailbox);
+            let g = Grid::build(&prims, lambda, mailbox, 1);
             assert_matches_naive(&format!("lambda {lambda} mailbox {mailbox}"), &g, &rays);
         }
     }
@@ -145,8 +145,8 @@ fn matches_naive_on_tricky_rays_with_mailbox_on_and_off() {
 fn mailbox_saves_tests_without_changing_answers() {
     let prims = PrimitiveSet::new(soup(2000, 0.08, 8), vec![]).unwrap();
     let rays = tricky_rays(&prims, &prims.bounds(), 500, 9);
-    let on = Grid::build(&prims, 8.0, true);
-    let off = Grid::build(&prims, 8.0, false);
+    let on = Grid::build(&prims, 8.0, true, 1);
+    let off = Grid::build(&prims, 8.0, false, 1);
     let (mut c_on, mut c_off) = (Counters::default(), Counters::default());
     for r in &rays {
         assert_eq!(on.closest_hit(r, &mut c_on), off.closest_hit(r, &mut c_off));
@@ -167,7 +167,7 @@ fn flat_scene_gets_one_cell_layer_and_exact_answers() {
         }
     }
     let prims = PrimitiveSet::new(tris, vec![]).unwrap();
-    let g = Grid::build(&prims, 1.0, false);
+    let g = Grid::build(&prims, 1.0, false, 1);
     assert_eq!(g.resolution()[2], 1);
     let mut rays = tricky_rays(&prims, &prims.bounds(), 600, 10);
     rays.push(Ray::new(Vec3::new(-1.0, 0.3, 0.5), Vec3::X));
@@ -187,7 +187,7 @@ fn flat_scene_gets_one_cell_layer_and_exact_answers() {
 #[test]
 fn degenerate_scenes_build_and_answer() {
     let empty = PrimitiveSet::new(vec![], vec![]).unwrap();
-    let g = Grid::build(&empty, 4.0, true);
+    let g = Grid::build(&empty, 4.0, true, 1);
     let r = Ray::new(Vec3::ZERO, Vec3::X);
     assert_eq!(g.closest_hit(&r, &mut NoStats), None);
     assert!(!g.any_hit(&r, &mut NoStats));
@@ -206,7 +206,7 @@ fn degenerate_scenes_build_and_answer() {
         ));
     }
     let point = PrimitiveSet::new(tris, vec![Sphere::new(c, 0.0); 10]).unwrap();
-    let g = Grid::build(&point, 4.0, true);
+    let g = Grid::build(&point, 4.0, true, 1);
     let rays = tricky_rays(&point, &Aabb::new(c - 0.01, c + 0.01), 400, 11);
     assert_matches_naive("grid", &g, &rays);
     assert!(rays.iter().any(|r| g.any_hit(r, &mut NoStats)));
@@ -216,14 +216,14 @@ fn degenerate_scenes_build_and_answer() {
         vec![],
     );
     let origin = origin.unwrap();
-    let g = Grid::build(&origin, 4.0, true);
+    let g = Grid::build(&origin, 4.0, true, 1);
     assert_matches_naive("grid", &g, &tricky_rays(&origin, &unit(), 50, 12));
 }
 
 #[test]
 fn far_origins_walk_only_the_cells_near_the_ray() {
     let prims = PrimitiveSet::new(soup(3000, 0.05, 13), spheres(5, 13)).unwrap();
-    let s = Grid::build(&prims, 2.0, true);
+    let s = Grid::build(&prims, 2.0, true, 1);
     // 10^4 scene sizes: far beyond the margin's reach, so the tube walk is used.
     let (near, far) = near_and_far_rays(&prims, 400, 1e4, 13);
     assert!(far.iter().all(|r| !s.tol.covers(r)));
@@ -249,7 +249,7 @@ fn far_origins_walk_only_the_cells_near_the_ray() {
 #[test]
 fn counters_count_cells_and_tests() {
     let prims = PrimitiveSet::new(soup(1000, 0.05, 14), vec![]).unwrap();
-    let g = Grid::build(&prims, 2.0, true);
+    let g = Grid::build(&prims, 2.0, true, 1);
     let mut c = Counters::default();
     // Along an edge of the grid from outside: one box test, a row of cells.
     let r = Ray::new(Vec3::new(-1.0, 0.5, 0.5), Vec3::X);
@@ -269,7 +269,7 @@ fn config_parses_checks_and_round_trips() {
     use crate::config::AccelConfig;
     let c = AccelConfig::parse("grid:lambda=4,mailbox=off").unwrap();
     assert_eq!((c.float("lambda"), c.switch("mailbox")), (4.0, false));
-    assert_eq!(c.label(), "grid:lambda=4,mailbox=off");
+    assert_eq!(c.label(), "grid:lambda=4,mailbox=off,levels=1");
     assert_eq!(AccelConfig::parse(&c.label()).unwrap(), c);
     let d = AccelConfig::parse("grid").unwrap();
     assert_eq!(
@@ -285,10 +285,77 @@ fn config_parses_checks_and_round_trips() {
         ("grid:mailbox=maybe", "on or off"),
         (
             "grid:lamda=2",
-            "unknown parameter 'lamda' (valid: lambda, mailbox)",
+            "unknown parameter 'lamda' (valid: lambda, mailbox, levels)",
         ),
     ] {
         let e = AccelConfig::parse(bad).unwrap_err().to_string();
         assert!(e.contains(why), "{bad}: {e}");
+    }
+}
+
+/// A dense cluster of small triangles inside a sparse scene a hundred times larger: the
+/// cells around the cluster get grids of their own.
+fn cluster_in_a_room() -> PrimitiveSet {
+    let mut tris = soup(2000, 0.01, 21);
+    let big = soup(60, 30.0, 22)
+        .into_iter()
+        .map(|t| Triangle::new(t.v[0] - 50.0, t.v[1] - 50.0, t.v[2] - 50.0));
+    tris.extend(big);
+    PrimitiveSet::new(tris, spheres(4, 21)).unwrap()
+}
+
+#[test]
+fn a_hierarchical_grid_refines_only_dense_cells_and_answers_as_naive() {
+    let prims = cluster_in_a_room();
+    let flat = Grid::build(&prims, 2.0, true, 1);
+    assert!(flat.subgrids().is_empty());
+    for levels in [2, 3] {
+        let g = Grid::build(&prims, 2.0, true, levels);
+        assert!(!g.subgrids().is_empty(), "levels={levels}");
+        assert_eq!(g.info().max_depth, levels - 1, "levels={levels}");
+        // A refined cell's list moves to its grid: the top level keeps only the others.
+        assert!(g.info().prim_refs >= flat.info().prim_refs);
+        for s in g.subgrids() {
+            assert!(
+                s.bounds.min.cmpge(g.bounds.min).all() && s.bounds.max.cmple(g.bounds.max).all()
+            );
+        }
+        let what = format!("grid:levels={levels}");
+        let cluster = Aabb::new(Vec3::ZERO, Vec3::ONE);
+        assert_matches_naive(&what, &g, &tricky_rays(&prims, &cluster, 1500, 23));
+        assert_matches_naive(&what, &g, &tricky_rays(&prims, &prims.bounds(), 800, 24));
+        let (near, far) = near_and_far_rays(&prims, 300, 1e4, 25);
+        assert_matches_naive(&what, &g, &near);
+        assert_matches_naive(&what, &g, &far);
+        let rays = rays_for_cluster(&prims);
+        assert!(
+            prims_tested(&g, &rays) * 2 < prims_tested(&flat, &rays),
+            "levels={levels}"
+        );
+    }
+}
+
+/// Rays from the room into the cluster.
+fn rays_for_cluster(prims: &PrimitiveSet) -> Vec<Ray> {
+    let mut rng = Pcg64Mcg::seed_from_u64(26);
+    (0..500)
+        .map(|_| {
+            let o =
+                prims.bounds().min + prims.bounds().extent() * crate::testing::unit_point(&mut rng);
+            let target = crate::testing::unit_point(&mut rng);
+            Ray::new(o, target - o)
+        })
+        .collect()
+}
+
+#[test]
+fn levels_parse_and_are_bounded() {
+    use crate::config::AccelConfig;
+    let c = AccelConfig::parse("grid:levels=2").unwrap();
+    assert_eq!(c.int("levels"), 2);
+    assert_eq!(AccelConfig::parse("grid").unwrap().int("levels"), 1);
+    for bad in ["grid:levels=0", "grid:levels=5"] {
+        let e = AccelConfig::parse(bad).unwrap_err().to_string();
+        assert!(e.contains("must be in 1..=4"), "{bad}: {e}");
     }
 }

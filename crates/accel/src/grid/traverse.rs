@@ -33,7 +33,7 @@ impl Grid<'_> {
     }
 
     /// The box of cell `(x, y, z)`.
-    fn cell_box(&self, i: [usize; 3]) -> Aabb {
+    pub(super) fn cell_box(&self, i: [usize; 3]) -> Aabb {
         let [x, y, z] = i;
         Aabb::new(
             raylab_geom::Vec3::new(self.planes[0][x], self.planes[1][y], self.planes[2][z]),
@@ -52,33 +52,22 @@ impl Grid<'_> {
     }
 }
 
-impl CellWalk for Grid<'_> {
-    fn prims(&self) -> &PrimitiveSet {
-        self.prims
-    }
-
-    fn tolerance(&self) -> &Tolerance {
-        &self.tol
-    }
-
-    fn root(&self) -> Aabb {
-        self.bounds
-    }
-
-    fn walk<S: Stats, const EMPTY: bool>(
+impl Grid<'_> {
+    /// The 3D-DDA over the cells the ray crosses in `[t_in, t_out]`, which the caller
+    /// found inside this grid's box; a refined cell is walked by its own grid over the
+    /// ray's interval in it. The first cell is where the ray is at `t_in`, clamped into
+    /// the grid, so a walk always covers its whole interval whatever the rounding of that
+    /// point, and a sub-grid's last crossing is the very parameter its parent computed
+    /// for the same boundary.
+    fn dda<S: Stats, const EMPTY: bool, F: FnMut(&[u32], f32, f32, &mut S) -> ControlFlow<()>>(
         &self,
         pr: &PreparedRay,
+        t_in: f32,
+        t_out: f32,
         stats: &mut S,
-        mut visit: impl FnMut(&[u32], f32, f32, &mut S) -> ControlFlow<()>,
+        visit: &mut F,
     ) -> ControlFlow<()> {
-        if self.ids.is_empty() {
-            return ControlFlow::Continue(());
-        }
         let ray = &pr.ray;
-        stats.box_tested();
-        let Some((t_in, t_out)) = self.bounds.intersect(&pr.boxes, ray.tmin, ray.tmax) else {
-            return ControlFlow::Continue(());
-        };
         let inv = pr.boxes.inv_dir();
         let mut idx = [0i32; 3];
         let mut step = [0i32; 3];
@@ -113,7 +102,9 @@ impl CellWalk for Grid<'_> {
             let t_exit = t_next[axis].min(t_out);
             let c = (idx[0] + nx * (idx[1] + ny * idx[2])) as usize;
             let (lo, hi) = (self.offsets[c] as usize, self.offsets[c + 1] as usize);
-            if hi > lo {
+            if let Some(sub) = self.sub(c) {
+                sub.dda::<S, EMPTY, F>(pr, t_enter, t_exit, stats, visit)?;
+            } else if hi > lo {
                 stats.leaf_visited();
                 visit(&self.ids[lo..hi], t_enter, t_exit, stats)?;
             } else if EMPTY {
@@ -138,6 +129,37 @@ impl CellWalk for Grid<'_> {
         }
         ControlFlow::Continue(())
     }
+}
+
+impl CellWalk for Grid<'_> {
+    fn prims(&self) -> &PrimitiveSet {
+        self.prims
+    }
+
+    fn tolerance(&self) -> &Tolerance {
+        &self.tol
+    }
+
+    fn root(&self) -> Aabb {
+        self.bounds
+    }
+
+    fn walk<S: Stats, const EMPTY: bool>(
+        &self,
+        pr: &PreparedRay,
+        stats: &mut S,
+        mut visit: impl FnMut(&[u32], f32, f32, &mut S) -> ControlFlow<()>,
+    ) -> ControlFlow<()> {
+        if self.offsets.is_empty() {
+            return ControlFlow::Continue(());
+        }
+        let ray = &pr.ray;
+        stats.box_tested();
+        let Some((t_in, t_out)) = self.bounds.intersect(&pr.boxes, ray.tmin, ray.tmax) else {
+            return ControlFlow::Continue(());
+        };
+        self.dda::<S, EMPTY, _>(pr, t_in, t_out, stats, &mut visit)
+    }
 
     fn cells_near<S: Stats>(
         &self,
@@ -145,7 +167,19 @@ impl CellWalk for Grid<'_> {
         stats: &mut S,
         mut visit: impl FnMut(&[u32], &mut S) -> ControlFlow<()>,
     ) -> ControlFlow<()> {
-        if self.ids.is_empty() {
+        self.near(seg, stats, &mut visit)
+    }
+}
+
+impl Grid<'_> {
+    /// [`CellWalk::cells_near`] over this grid and the grids refining its cells.
+    fn near<S: Stats, F: FnMut(&[u32], &mut S) -> ControlFlow<()>>(
+        &self,
+        seg: &Segment,
+        stats: &mut S,
+        visit: &mut F,
+    ) -> ControlFlow<()> {
+        if self.offsets.is_empty() {
             return ControlFlow::Continue(());
         }
         // A cell entered within the segment holds the entry point, which lies in the
@@ -157,6 +191,15 @@ impl CellWalk for Grid<'_> {
                 for x in span[0].0..=span[0].1 {
                     let c = x + self.res[0] as usize * (y + self.res[1] as usize * z);
                     let (lo, hi) = (self.offsets[c] as usize, self.offsets[c + 1] as usize);
+                    if let Some(sub) = self.sub(c) {
+                        // Its cells may be entered later than it is: ask it whenever
+                        // the segment comes near.
+                        stats.box_tested();
+                        if seg.meets(&self.cell_box([x, y, z])) {
+                            sub.near(seg, stats, visit)?;
+                        }
+                        continue;
+                    }
                     if hi == lo {
                         continue;
                     }
