@@ -64,6 +64,12 @@ impl KdNode {
             n => &ids[self.data as usize..self.data as usize + n as usize],
         }
     }
+
+    /// Both words as stored, for tests that fingerprint a tree's exact layout.
+    #[cfg(test)]
+    pub(super) fn words(&self) -> [u32; 2] {
+        [self.tag, self.data]
+    }
 }
 
 /// The flat tree under construction and, once built, as traversed: nodes in depth-first

@@ -192,13 +192,12 @@ fn all_triangles_share_one_vertex() {
     assert_every_rule_matches_naive(&prims, &rays);
 }
 
-/// Unit cubes on an integer lattice and rays with integer origins and axis directions:
-/// rays lie in split planes, cross them exactly at vertices and edges, and have zero
-/// direction components everywhere.
-#[test]
-fn rays_in_split_planes_and_zero_direction_components() {
+/// Unit cubes, twelve triangles each, with their lowest corners at the integer points
+/// `cells`: neighbouring cubes' faces coincide, and every face lies in a plane that the
+/// builds may split on.
+fn lattice_cubes(cells: impl IntoIterator<Item = (i32, i32, i32)>) -> Vec<Triangle> {
     let mut tris = Vec::new();
-    for (x, y, z) in [(0, 0, 0), (1, 0, 0), (0, 2, 1), (2, 1, 2), (1, 1, 1)] {
+    for (x, y, z) in cells {
         let o = Vec3::new(x as f32, y as f32, z as f32);
         for axis in 0..3 {
             for side in [0.0, 1.0] {
@@ -223,6 +222,15 @@ fn rays_in_split_planes_and_zero_direction_components() {
             }
         }
     }
+    tris
+}
+
+/// Unit cubes on an integer lattice and rays with integer origins and axis directions:
+/// rays lie in split planes, cross them exactly at vertices and edges, and have zero
+/// direction components everywhere.
+#[test]
+fn rays_in_split_planes_and_zero_direction_components() {
+    let tris = lattice_cubes([(0, 0, 0), (1, 0, 0), (0, 2, 1), (2, 1, 2), (1, 1, 1)]);
     let prims = PrimitiveSet::new(tris, vec![]).unwrap();
     let mut rays = Vec::new();
     let coords = [-1.0, 0.0, 0.5, 1.0, 2.0, 3.0, 4.0];
@@ -537,4 +545,78 @@ fn configs_parse_validate_and_print_back() {
         e,
         "kd-midpoint: unknown parameter 'ct' (valid: max_depth, leaf)"
     );
+}
+
+/// FNV-1a (64-bit) over the little-endian bytes of every node's two words, then of every
+/// id: with the two lengths, a fingerprint of the tree's exact layout.
+fn fingerprint(tree: &KdTree) -> (usize, usize, u64) {
+    let words = tree.nodes.iter().flat_map(|n| n.words());
+    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    for byte in words
+        .chain(tree.ids.iter().copied())
+        .flat_map(u32::to_le_bytes)
+    {
+        h = (h ^ u64::from(byte)).wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    (tree.nodes.len(), tree.ids.len(), h)
+}
+
+/// Two seeded scenes of 16k to 20k primitives: a soup with spheres, and half the cubes of
+/// a 14³ lattice (coincident faces, planar primitives in every split plane).
+fn fingerprinted_scenes() -> [(&'static str, PrimitiveSet); 2] {
+    let mut rng = Pcg64Mcg::seed_from_u64(32);
+    let cells: Vec<_> = (0..14 * 14 * 14)
+        .map(|i| (i % 14, i / 14 % 14, i / 196))
+        .filter(|_| rng.random::<f32>() < 0.5)
+        .collect();
+    [
+        (
+            "soup",
+            PrimitiveSet::new(soup(20_000, 0.04, 31), spheres(40, 31)).unwrap(),
+        ),
+        (
+            "lattice",
+            PrimitiveSet::new(lattice_cubes(cells), vec![]).unwrap(),
+        ),
+    ]
+}
+
+/// Every rule builds exactly the tree it built before the builds were made allocation-free
+/// and parallel. The expected values were obtained by running this test on the serial
+/// builds of commit b902921 (before any build change): its failure message prints every
+/// actual fingerprint in the form of `WANT`, which was pasted in. A change that is meant
+/// to change trees updates them the same way, and says so.
+#[test]
+fn trees_keep_their_exact_layout() {
+    #[rustfmt::skip]
+    const WANT: [(&str, usize, usize, usize, u64); 14] = [
+        ("soup", 0, 47541, 72585, 0xcf8fc1aee0950a15),
+        ("soup", 1, 255729, 75506, 0x75dc9af7f68832aa),
+        ("soup", 2, 57653, 101969, 0x239050a3c833b0ce),
+        ("soup", 3, 403803, 264913, 0x3f8b3837f733a205),
+        ("soup", 4, 30675, 36056, 0x8b2dc96842030a45),
+        ("soup", 5, 108051, 24765, 0x8f56372720cf8a9b),
+        ("soup", 6, 152879, 36174, 0x348aa78c4ba59191),
+        ("lattice", 0, 59919, 143406, 0x48d37f856060ad64),
+        ("lattice", 1, 156579, 178785, 0x147bc81b0b315963),
+        ("lattice", 2, 43801, 93850, 0xaa81977116d7c8e4),
+        ("lattice", 3, 152617, 145626, 0x1a2a6b91a3c59a38),
+        ("lattice", 4, 4863, 16752, 0xbe1368cb5b9674bd),
+        ("lattice", 5, 5185, 16752, 0xcf18052ed1102cd4),
+        ("lattice", 6, 5183, 16752, 0xb529dcb711118c72),
+    ];
+    let mut got = Vec::new();
+    for (name, prims) in fingerprinted_scenes() {
+        for (i, (rule, limits)) in rules().into_iter().enumerate() {
+            let (nodes, ids, hash) = fingerprint(&KdTree::build(&prims, rule, limits));
+            got.push((name, i, nodes, ids, hash));
+        }
+    }
+    let table: String = got
+        .iter()
+        .map(|(name, i, nodes, ids, hash)| {
+            format!("        (\"{name}\", {i}, {nodes}, {ids}, {hash:#018x}),\n")
+        })
+        .collect();
+    assert!(got == WANT, "fingerprints changed; now:\n{table}");
 }
