@@ -5,6 +5,59 @@
 
 use crate::{Aabb, DVec3, Triangle};
 
+/// Vertices a polygon keeps on the stack: a plane adds at most one vertex to a convex
+/// polygon, so a triangle cut by the six planes of a box has at most 3 + 6.
+const INLINE_VERTICES: usize = 9;
+
+/// The polygon being clipped, on the stack. The computed polygon is convex only up to
+/// rounding, and a plane through a nearly collinear run of its vertices could add more
+/// than one, so the bound of nine is not taken on trust: vertices past it go to the
+/// heap, and a clip that had them gives the same answer as one that did not.
+struct Polygon {
+    inline: [DVec3; INLINE_VERTICES],
+    spill: Vec<DVec3>,
+    len: usize,
+}
+
+impl Polygon {
+    fn new() -> Self {
+        Self {
+            inline: [DVec3::ZERO; INLINE_VERTICES],
+            spill: Vec::new(),
+            len: 0,
+        }
+    }
+
+    fn clear(&mut self) {
+        self.spill.clear();
+        self.len = 0;
+    }
+
+    fn push(&mut self, p: DVec3) {
+        if self.len < INLINE_VERTICES {
+            self.inline[self.len] = p;
+        } else {
+            self.spill.push(p);
+        }
+        self.len += 1;
+    }
+
+    #[inline]
+    fn get(&self, i: usize) -> DVec3 {
+        if i < INLINE_VERTICES {
+            self.inline[i]
+        } else {
+            self.spill[i - INLINE_VERTICES]
+        }
+    }
+
+    fn iter(&self) -> impl Iterator<Item = &DVec3> {
+        self.inline[..self.len.min(INLINE_VERTICES)]
+            .iter()
+            .chain(&self.spill)
+    }
+}
+
 /// The bounds of `tri ∩ clip`: Sutherland–Hodgman against the six planes in f64, the
 /// result rounded outwards to f32 and kept inside `clip`. Empty when they do not meet.
 pub fn clip_triangle_bounds(tri: &Triangle, clip: &Aabb) -> Aabb {
@@ -15,8 +68,11 @@ pub fn clip_triangle_bounds(tri: &Triangle, clip: &Aabb) -> Aabb {
     if clip.contains(tb.min) && clip.contains(tb.max) {
         return tb;
     }
-    let mut poly: Vec<DVec3> = tri.v.iter().map(|p| p.as_dvec3()).collect();
-    let mut next = Vec::with_capacity(9);
+    let (mut first, mut second) = (Polygon::new(), Polygon::new());
+    let (mut poly, mut next) = (&mut first, &mut second);
+    for p in &tri.v {
+        poly.push(p.as_dvec3());
+    }
     for axis in 0..3 {
         for (plane, keep_above) in [
             (clip.min[axis] as f64, true),
@@ -30,9 +86,9 @@ pub fn clip_triangle_bounds(tri: &Triangle, clip: &Aabb) -> Aabb {
                     p[axis] <= plane
                 }
             };
-            for i in 0..poly.len() {
-                let a = poly[i];
-                let b = poly[(i + 1) % poly.len()];
+            for i in 0..poly.len {
+                let a = poly.get(i);
+                let b = poly.get((i + 1) % poly.len);
                 let (ia, ib) = (inside(&a), inside(&b));
                 if ia {
                     next.push(a);
@@ -45,7 +101,7 @@ pub fn clip_triangle_bounds(tri: &Triangle, clip: &Aabb) -> Aabb {
                 }
             }
             std::mem::swap(&mut poly, &mut next);
-            if poly.is_empty() {
+            if poly.len == 0 {
                 return Aabb::EMPTY;
             }
         }
@@ -74,6 +130,7 @@ pub fn clip_triangle_bounds(tri: &Triangle, clip: &Aabb) -> Aabb {
 mod tests {
     use super::*;
     use glam::Vec3;
+    use proptest::prelude::*;
 
     fn unit() -> Aabb {
         Aabb::new(Vec3::ZERO, Vec3::ONE)
@@ -149,6 +206,127 @@ mod tests {
                     assert!(b.contains(p), "{p} outside {b:?}");
                 }
             }
+        }
+    }
+
+    #[test]
+    fn a_polygon_keeps_vertices_past_its_inline_capacity_in_order() {
+        let mut p = Polygon::new();
+        for round in 0..2 {
+            p.clear();
+            let points: Vec<DVec3> = (0..20).map(|i| DVec3::splat((i + round) as f64)).collect();
+            for &q in &points {
+                p.push(q);
+            }
+            assert_eq!(p.len, 20);
+            assert!((0..20).all(|i| p.get(i) == points[i]));
+            assert!(p.iter().eq(&points));
+        }
+    }
+
+    /// The clipper as it was before its polygons moved to the stack (a `Vec` each),
+    /// to compare the new one with bit for bit.
+    fn clip_with_vecs(tri: &Triangle, clip: &Aabb) -> Aabb {
+        let tb = tri.bounds();
+        if tb.intersection(*clip).is_empty() {
+            return Aabb::EMPTY;
+        }
+        if clip.contains(tb.min) && clip.contains(tb.max) {
+            return tb;
+        }
+        let mut poly: Vec<DVec3> = tri.v.iter().map(|p| p.as_dvec3()).collect();
+        let mut next = Vec::new();
+        for axis in 0..3 {
+            for (plane, keep_above) in [
+                (clip.min[axis] as f64, true),
+                (clip.max[axis] as f64, false),
+            ] {
+                next.clear();
+                let inside = |p: &DVec3| {
+                    if keep_above {
+                        p[axis] >= plane
+                    } else {
+                        p[axis] <= plane
+                    }
+                };
+                for i in 0..poly.len() {
+                    let a = poly[i];
+                    let b = poly[(i + 1) % poly.len()];
+                    let (ia, ib) = (inside(&a), inside(&b));
+                    if ia {
+                        next.push(a);
+                    }
+                    if ia != ib {
+                        let s = (plane - a[axis]) / (b[axis] - a[axis]);
+                        let mut p = a + (b - a) * s;
+                        p[axis] = plane;
+                        next.push(p);
+                    }
+                }
+                std::mem::swap(&mut poly, &mut next);
+                if poly.is_empty() {
+                    return Aabb::EMPTY;
+                }
+            }
+        }
+        let (lo, hi) = poly
+            .iter()
+            .fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), p| {
+                (lo.min(*p), hi.max(*p))
+            });
+        let down = |x: f64| {
+            let f = x as f32;
+            if (f as f64) > x { f.next_down() } else { f }
+        };
+        let up = |x: f64| {
+            let f = x as f32;
+            if (f as f64) < x { f.next_up() } else { f }
+        };
+        Aabb::new(
+            Vec3::new(down(lo.x), down(lo.y), down(lo.z)),
+            Vec3::new(up(hi.x), up(hi.y), up(hi.z)),
+        )
+        .intersection(*clip)
+    }
+
+    /// Coordinates that make edges pass through box corners and lie in box planes: a few
+    /// shared values (signed zeros among them), and any value in the box's range.
+    fn coord() -> impl Strategy<Value = f32> {
+        prop_oneof![
+            Just(0.0f32),
+            Just(-0.0),
+            Just(0.1),
+            Just(0.3),
+            Just(1.0),
+            -0.5f32..1.5,
+        ]
+    }
+
+    fn point() -> impl Strategy<Value = Vec3> {
+        [coord(), coord(), coord()].prop_map(Vec3::from_array)
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig {
+            cases: 4096,
+            rng_seed: proptest::test_runner::RngSeed::Fixed(2026),
+            ..ProptestConfig::default()
+        })]
+        #[test]
+        fn stack_polygons_clip_exactly_as_vecs_did(
+            a in point(),
+            b in point(),
+            c in point(),
+            p in point(),
+            q in point(),
+        ) {
+            let tri = Triangle::new(a, b, c);
+            let clip = Aabb::new(p.min(q), p.max(q));
+            let bits = |b: Aabb| [b.min.to_array(), b.max.to_array()].map(|v| v.map(f32::to_bits));
+            prop_assert_eq!(
+                bits(clip_triangle_bounds(&tri, &clip)),
+                bits(clip_with_vecs(&tri, &clip))
+            );
         }
     }
 }
