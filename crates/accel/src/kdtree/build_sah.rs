@@ -84,6 +84,7 @@ pub(super) fn build(
         max_depth,
         leaf,
         side: vec![Side::Both; prims.len()],
+        clipped: Default::default(),
         out: FlatTree::default(),
     };
     b.node(prims.bounds(), events, prims.len(), 0, 0);
@@ -128,6 +129,9 @@ struct Builder<'a> {
     leaf: usize,
     /// Per-primitive scratch for the split being made; only the node's entries are used.
     side: Vec<Side>,
+    /// The straddlers' new events below and above the split being made, kept from split
+    /// to split so that their lists are allocated once per build, not once per node.
+    clipped: [Events; 2],
     out: FlatTree,
 }
 
@@ -156,12 +160,8 @@ impl Builder<'_> {
 
     fn leaf(&mut self, events: &Events, depth: u32) {
         // Every primitive has exactly one start or planar event on each axis.
-        let mut ids: Vec<u32> = events[0]
-            .iter()
-            .filter(|e| e.kind != Kind::End)
-            .map(|e| e.prim)
-            .collect();
-        self.out.push_leaf(&mut ids, depth);
+        let ids = events[0].iter().filter(|e| e.kind != Kind::End);
+        self.out.push_leaf(ids.map(|e| e.prim), depth);
     }
 
     /// The SAH cost of a split with `nb`/`na` primitives in children whose areas are the
@@ -271,10 +271,12 @@ impl Builder<'_> {
                 _ => {}
             }
         }
+        let [clipped_below, clipped_above] = &mut self.clipped;
+        for list in clipped_below.iter_mut().chain(clipped_above.iter_mut()) {
+            list.clear();
+        }
         let mut nb = 0;
         let mut na = 0;
-        let mut clipped_below: Events = Default::default();
-        let mut clipped_above: Events = Default::default();
         for e in &events[k] {
             if e.kind == Kind::End {
                 continue;
@@ -285,12 +287,12 @@ impl Builder<'_> {
                 Side::Both => {
                     let b = self.prims.clipped_bounds(e.prim, &below_cell);
                     if !b.is_empty() {
-                        push_events(&mut clipped_below, e.prim, &b);
+                        push_events(clipped_below, e.prim, &b);
                         nb += 1;
                     }
                     let a = self.prims.clipped_bounds(e.prim, &above_cell);
                     if !a.is_empty() {
-                        push_events(&mut clipped_above, e.prim, &a);
+                        push_events(clipped_above, e.prim, &a);
                         na += 1;
                     }
                 }
@@ -299,10 +301,12 @@ impl Builder<'_> {
         let mut below: Events = Default::default();
         let mut above: Events = Default::default();
         for axis in 0..3 {
-            // The below child's list reuses the parent's allocation; one pass moves each
-            // event to its side in order, then the sorted new events are merged in.
+            // The below child's list reuses the parent's allocation; the above child's is
+            // allocated once, for its at most two events per primitive, so the merge
+            // never grows it. One pass moves each event to its side in order, then the
+            // sorted new events are merged in.
             let mut kept = std::mem::take(&mut events[axis]);
-            let mut moved = Vec::with_capacity(kept.len());
+            let mut moved = Vec::with_capacity(2 * na);
             kept.retain(|e| match side[e.prim as usize] {
                 Side::Below => true,
                 Side::Above => {
@@ -315,8 +319,6 @@ impl Builder<'_> {
             clipped_above[axis].sort_unstable_by(order);
             merge_into(&mut kept, &clipped_below[axis]);
             merge_into(&mut moved, &clipped_above[axis]);
-            kept.shrink_to_fit();
-            moved.shrink_to_fit();
             below[axis] = kept;
             above[axis] = moved;
         }
@@ -367,6 +369,7 @@ mod tests {
             max_depth: 20,
             leaf: 1,
             side: vec![Side::Both; prims.len()],
+            clipped: Default::default(),
             out: FlatTree::default(),
         }
     }

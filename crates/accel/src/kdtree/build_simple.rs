@@ -104,7 +104,6 @@ impl Builder<'_> {
     }
 
     fn leaf(&mut self, items: &[Item], depth: u32) {
-        let mut ids: Vec<u32> = items.iter().map(|i| i.prim).collect();
-        self.out.push_leaf(&mut ids, depth);
+        self.out.push_leaf(items.iter().map(|i| i.prim), depth);
     }
 }

@@ -89,32 +89,35 @@ pub(super) struct FlatTree {
 }
 
 impl FlatTree {
-    /// Appends a leaf holding `prims` (sorted, so that the layout is deterministic).
-    pub fn push_leaf(&mut self, prims: &mut [u32], depth: u32) {
+    /// Appends a leaf holding the primitives `prims` yields, sorted so that the layout is
+    /// deterministic. They are collected in the id array itself, so a leaf allocates
+    /// nothing of its own.
+    pub fn push_leaf(&mut self, prims: impl IntoIterator<Item = u32>, depth: u32) {
+        let offset = self.ids.len();
+        self.ids.extend(prims);
+        let count = self.ids.len() - offset;
         assert!(
-            prims.len() <= MAX_FIELD,
+            count <= MAX_FIELD,
             "a k-d tree leaf holds at most 2^30 - 1 primitives"
         );
-        prims.sort_unstable();
-        let data = match prims {
-            [] => 0,
-            [one] => *one,
+        let data = match count {
+            0 => 0,
+            1 => self.ids.pop().expect("the leaf's one id"),
             _ => {
-                let offset = self.ids.len();
                 assert!(
-                    offset <= u32::MAX as usize - prims.len(),
+                    self.ids.len() <= u32::MAX as usize,
                     "k-d tree id array overflow"
                 );
-                self.ids.extend_from_slice(prims);
+                self.ids[offset..].sort_unstable();
                 offset as u32
             }
         };
         self.nodes.push(KdNode {
             data,
-            tag: (prims.len() as u32) << 2 | LEAF_TAG,
+            tag: (count as u32) << 2 | LEAF_TAG,
         });
         self.leaves += 1;
-        self.prim_refs += prims.len() as u64;
+        self.prim_refs += count as u64;
         self.depth = self.depth.max(depth);
     }
 
@@ -193,10 +196,10 @@ mod tests {
     fn fields_round_trip_through_the_packing() {
         let mut t = FlatTree::default();
         let root = t.push_interior(2, -1.25);
-        t.push_leaf(&mut [7], 1);
+        t.push_leaf([7], 1);
         t.link_above(root);
-        t.push_leaf(&mut [9, 3, 5], 1);
-        t.push_leaf(&mut [], 1);
+        t.push_leaf([9, 3, 5], 1);
+        t.push_leaf([], 1);
         let n = t.nodes[root];
         assert!(!n.is_leaf());
         assert_eq!((n.axis(), n.split(), n.above_child()), (2, -1.25, 2));
@@ -224,9 +227,9 @@ mod tests {
     fn sah_nodes_carry_cell_areas() {
         let mut t = FlatTree::default();
         let root = t.push_interior(0, 0.25);
-        t.push_leaf(&mut [0], 1);
+        t.push_leaf([0], 1);
         t.link_above(root);
-        t.push_leaf(&mut [1, 2], 1);
+        t.push_leaf([1, 2], 1);
         let cell = Aabb::new(Vec3::ZERO, Vec3::ONE);
         let nodes: Vec<_> = t.sah_nodes(cell).collect();
         assert_eq!(
