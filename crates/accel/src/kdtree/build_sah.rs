@@ -8,12 +8,19 @@
 //! the plane are clipped again to each child's cell ("perfect splits"), and their new
 //! events — few, about O(√N) on typical scenes — are sorted and merged in. No list is
 //! ever re-sorted, so every level costs O(N) and the build O(N log N).
+//!
+//! It runs on the caller's rayon pool: the root's lists are sorted there, and the two
+//! children of a node that both hold at least [`PAR_SUBTREE`] primitives are built at
+//! once, each into a tree of its own appended in depth-first order, so the tree is the
+//! serial build's, bit for bit, on any number of threads.
 
 use super::node::{FlatTree, split_cell};
-use super::{MAX_BAD_REFINES, SahCosts};
+use super::{MAX_BAD_REFINES, PAR_SUBTREE, SahCosts};
 use crate::prims::PrimitiveSet;
 use raylab_geom::Aabb;
+use rayon::prelude::*;
 use std::cmp::Ordering;
+use std::sync::{Mutex, PoisonError};
 
 /// What an event marks. At equal positions ends sort before planars before starts, so a
 /// sweep sees a plane's closing primitives before its opening ones (W&H sec. 4.2).
@@ -68,6 +75,18 @@ pub(super) fn build(
     max_depth: u32,
     leaf: usize,
 ) -> FlatTree {
+    let shared = Shared {
+        prims,
+        costs,
+        max_depth,
+        leaf,
+        spare: Mutex::default(),
+    };
+    shared.subtree(prims.bounds(), root_events(prims), prims.len(), 0, 0)
+}
+
+/// Every primitive's events, each axis' list sorted.
+fn root_events(prims: &PrimitiveSet) -> Events {
     let mut events: Events = Default::default();
     for e in events.iter_mut() {
         e.reserve(2 * prims.len());
@@ -75,20 +94,12 @@ pub(super) fn build(
     for id in 0..prims.len() as u32 {
         push_events(&mut events, id, &prims.prim_bounds(id));
     }
-    for e in events.iter_mut() {
-        e.sort_unstable_by(order);
-    }
-    let mut b = Builder {
-        prims,
-        costs,
-        max_depth,
-        leaf,
-        side: vec![Side::Both; prims.len()],
-        clipped: Default::default(),
-        out: FlatTree::default(),
-    };
-    b.node(prims.bounds(), events, prims.len(), 0, 0);
-    b.out
+    // No two events of a list are equal under `order` (one primitive's events on an axis
+    // differ in kind), so the parallel sorts give the one sorted list a serial sort would.
+    events
+        .par_iter_mut()
+        .for_each(|list| list.par_sort_unstable_by(order));
+    events
 }
 
 /// `-0.0` becomes `+0.0`, so that the sort's total order and the sweep's `==` agree on
@@ -122,22 +133,83 @@ fn push_events(events: &mut Events, prim: u32, b: &Aabb) {
     }
 }
 
-struct Builder<'a> {
+/// What every task of one build reads, and the scratch no task is using.
+struct Shared<'a> {
     prims: &'a PrimitiveSet,
     costs: SahCosts,
     max_depth: u32,
     leaf: usize,
-    /// Per-primitive scratch for the split being made; only the node's entries are used.
+    /// A task takes a scratch when it starts and gives it back when it ends or waits for
+    /// its children, so there are never more than tasks running at once, at most one per
+    /// thread of the pool: a byte per primitive each, however many nodes there are.
+    spare: Mutex<Vec<Scratch>>,
+}
+
+/// One task's working memory, reused from split to split.
+#[derive(Default)]
+struct Scratch {
+    /// Per primitive, the child it goes to in the split being made. Only the node's own
+    /// entries are written before they are read, so what a scratch held before does not
+    /// matter, and two tasks whose nodes share primitives each need their own.
     side: Vec<Side>,
     /// The straddlers' new events below and above the split being made, kept from split
-    /// to split so that their lists are allocated once per build, not once per node.
+    /// to split so that their lists are allocated once per task, not once per node.
     clipped: [Events; 2],
+}
+
+impl Shared<'_> {
+    /// Builds the subtree of a node into a tree of its own, its root at index 0.
+    fn subtree(
+        &self,
+        cell: Aabb,
+        events: Events,
+        n: usize,
+        depth: u32,
+        bad_refines: u32,
+    ) -> FlatTree {
+        let mut b = Builder {
+            shared: self,
+            scratch: self.take_scratch(),
+            out: FlatTree::default(),
+        };
+        b.node(cell, events, n, depth, bad_refines);
+        self.give_back(b.scratch);
+        b.out
+    }
+
+    fn take_scratch(&self) -> Scratch {
+        // A panic in another task leaves the spares as valid as before: no task panics
+        // while holding the lock, and any scratch will do.
+        let spare = self
+            .spare
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .pop();
+        spare.unwrap_or_else(|| Scratch {
+            side: vec![Side::Both; self.prims.len()],
+            clipped: Default::default(),
+        })
+    }
+
+    fn give_back(&self, scratch: Scratch) {
+        self.spare
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .push(scratch);
+    }
+}
+
+/// One task of the build: the subtree it writes, with its scratch.
+struct Builder<'a> {
+    shared: &'a Shared<'a>,
+    scratch: Scratch,
     out: FlatTree,
 }
 
 impl Builder<'_> {
     fn node(&mut self, cell: Aabb, events: Events, n: usize, depth: u32, bad_refines: u32) {
-        if n <= self.leaf || depth >= self.max_depth {
+        let shared = self.shared;
+        if n <= shared.leaf || depth >= shared.max_depth {
             return self.leaf(&events, depth);
         }
         let Some(plane) = self.find_plane(&cell, &events, n) else {
@@ -146,16 +218,31 @@ impl Builder<'_> {
         // pbrt-v3 KdTreeAccel: a split that costs more than the leaf is a "bad refine";
         // a few are allowed, since splits below it may still pay, but not when it is far
         // worse on a small node.
-        let leaf_cost = self.costs.ci * n as f32;
+        let leaf_cost = shared.costs.ci * n as f32;
         let bad_refines = bad_refines + u32::from(plane.cost > leaf_cost);
         if (plane.cost > 4.0 * leaf_cost && n < 16) || bad_refines >= MAX_BAD_REFINES {
             return self.leaf(&events, depth);
         }
         let index = self.out.push_interior(plane.axis, plane.pos);
         let ((below_cell, below, nb), (above_cell, above, na)) = self.split(&cell, events, &plane);
-        self.node(below_cell, below, nb, depth + 1, bad_refines);
-        self.out.link_above(index);
-        self.node(above_cell, above, na, depth + 1, bad_refines);
+        let depth = depth + 1;
+        if nb >= PAR_SUBTREE && na >= PAR_SUBTREE {
+            // This task's scratch lies idle until both children are built: it goes back
+            // to the spares for them, and an empty one stands in.
+            shared.give_back(std::mem::take(&mut self.scratch));
+            let (below, above) = rayon::join(
+                || shared.subtree(below_cell, below, nb, depth, bad_refines),
+                || shared.subtree(above_cell, above, na, depth, bad_refines),
+            );
+            self.scratch = shared.take_scratch();
+            self.out.append(below);
+            self.out.link_above(index);
+            self.out.append(above);
+        } else {
+            self.node(below_cell, below, nb, depth, bad_refines);
+            self.out.link_above(index);
+            self.node(above_cell, above, na, depth, bad_refines);
+        }
     }
 
     fn leaf(&mut self, events: &Events, depth: u32) {
@@ -168,12 +255,13 @@ impl Builder<'_> {
     /// fractions `pb`/`pa` of the node's.
     #[inline]
     fn cost(&self, pb: f32, pa: f32, nb: usize, na: usize) -> f32 {
+        let costs = &self.shared.costs;
         let bonus = if nb == 0 || na == 0 {
-            self.costs.empty_bonus
+            costs.empty_bonus
         } else {
             0.0
         };
-        self.costs.ct + self.costs.ci * (1.0 - bonus) * (pb * nb as f32 + pa * na as f32)
+        costs.ct + costs.ci * (1.0 - bonus) * (pb * nb as f32 + pa * na as f32)
     }
 
     /// One sweep per axis over the sorted events (W&H Algorithm 4): at each candidate
@@ -248,7 +336,7 @@ impl Builder<'_> {
     ) -> ((Aabb, Events, usize), (Aabb, Events, usize)) {
         let (k, p) = (plane.axis, plane.pos);
         let (below_cell, above_cell) = split_cell(cell, k, p);
-        let side = &mut self.side;
+        let Scratch { side, clipped } = &mut self.scratch;
         for e in &events[k] {
             if e.kind != Kind::End {
                 side[e.prim as usize] = Side::Both;
@@ -271,7 +359,7 @@ impl Builder<'_> {
                 _ => {}
             }
         }
-        let [clipped_below, clipped_above] = &mut self.clipped;
+        let [clipped_below, clipped_above] = clipped;
         for list in clipped_below.iter_mut().chain(clipped_above.iter_mut()) {
             list.clear();
         }
@@ -285,12 +373,12 @@ impl Builder<'_> {
                 Side::Below => nb += 1,
                 Side::Above => na += 1,
                 Side::Both => {
-                    let b = self.prims.clipped_bounds(e.prim, &below_cell);
+                    let b = self.shared.prims.clipped_bounds(e.prim, &below_cell);
                     if !b.is_empty() {
                         push_events(clipped_below, e.prim, &b);
                         nb += 1;
                     }
-                    let a = self.prims.clipped_bounds(e.prim, &above_cell);
+                    let a = self.shared.prims.clipped_bounds(e.prim, &above_cell);
                     if !a.is_empty() {
                         push_events(clipped_above, e.prim, &a);
                         na += 1;
@@ -362,27 +450,22 @@ mod tests {
         }
     }
 
-    fn builder(prims: &PrimitiveSet) -> Builder<'_> {
-        Builder {
+    fn shared(prims: &PrimitiveSet) -> Shared<'_> {
+        Shared {
             prims,
             costs: costs(),
             max_depth: 20,
             leaf: 1,
-            side: vec![Side::Both; prims.len()],
-            clipped: Default::default(),
-            out: FlatTree::default(),
+            spare: Mutex::default(),
         }
     }
 
-    fn root_events(prims: &PrimitiveSet) -> Events {
-        let mut events: Events = Default::default();
-        for id in 0..prims.len() as u32 {
-            push_events(&mut events, id, &prims.prim_bounds(id));
+    fn builder<'a>(shared: &'a Shared<'a>) -> Builder<'a> {
+        Builder {
+            shared,
+            scratch: shared.take_scratch(),
+            out: FlatTree::default(),
         }
-        for e in events.iter_mut() {
-            e.sort_unstable_by(order);
-        }
-        events
     }
 
     fn is_sorted(events: &Events) -> bool {
@@ -437,7 +520,8 @@ mod tests {
             vec![],
         )
         .unwrap();
-        let mut b = builder(&prims);
+        let shared = shared(&prims);
+        let mut b = builder(&shared);
         let cell = prims.bounds();
         let plane = Plane {
             axis: 0,
@@ -480,7 +564,8 @@ mod tests {
             })
             .collect();
         let prims = PrimitiveSet::new(tris, vec![]).unwrap();
-        let mut b = builder(&prims);
+        let shared = shared(&prims);
+        let mut b = builder(&shared);
         let events = root_events(&prims);
         let cell = prims.bounds();
         let plane = b.find_plane(&cell, &events, prims.len()).unwrap();

@@ -1,9 +1,13 @@
 //! The midpoint and median builds: split the longest axis of the cell at its spatial
 //! middle, or at the median of the primitives' clipped-bounds centres, until a node is
 //! small enough or deep enough. They are the baselines the SAH build is compared with.
+//!
+//! Like the SAH build, they build the two children of a node that both hold at least
+//! [`PAR_SUBTREE`] primitives at once on the caller's rayon pool, each into a tree of its
+//! own appended in depth-first order: the tree is the serial one on any number of threads.
 
-use super::MAX_BAD_REFINES;
 use super::node::{FlatTree, split_cell};
+use super::{MAX_BAD_REFINES, PAR_SUBTREE};
 use crate::prims::PrimitiveSet;
 use raylab_geom::Aabb;
 
@@ -22,15 +26,13 @@ pub(super) fn build(prims: &PrimitiveSet, median: bool, max_depth: u32, leaf: us
             bounds: prims.prim_bounds(prim),
         })
         .collect();
-    let mut b = Builder {
+    let b = Builder {
         prims,
         median,
         max_depth,
         leaf,
-        out: FlatTree::default(),
     };
-    b.node(prims.bounds(), items, 0, 0);
-    b.out
+    b.subtree(prims.bounds(), items, 0, 0)
 }
 
 struct Builder<'a> {
@@ -38,15 +40,28 @@ struct Builder<'a> {
     median: bool,
     max_depth: u32,
     leaf: usize,
-    out: FlatTree,
 }
 
 impl Builder<'_> {
-    fn node(&mut self, cell: Aabb, mut items: Vec<Item>, depth: u32, bad_refines: u32) {
+    /// Builds the subtree of a node into a tree of its own, its root at index 0.
+    fn subtree(&self, cell: Aabb, items: Vec<Item>, depth: u32, bad_refines: u32) -> FlatTree {
+        let mut out = FlatTree::default();
+        self.node(&mut out, cell, items, depth, bad_refines);
+        out
+    }
+
+    fn node(
+        &self,
+        out: &mut FlatTree,
+        cell: Aabb,
+        mut items: Vec<Item>,
+        depth: u32,
+        bad_refines: u32,
+    ) {
         let axis = cell.longest_axis();
         let (lo, hi) = (cell.min[axis], cell.max[axis]);
         if items.len() <= self.leaf || depth >= self.max_depth || !(lo < hi) {
-            return self.leaf(&items, depth);
+            return leaf(out, &items, depth);
         }
         let mut split = 0.5 * (lo + hi);
         if self.median {
@@ -61,7 +76,7 @@ impl Builder<'_> {
         }
         if !(lo < split && split < hi) {
             // The cell is a few ulps wide: no plane lies strictly inside it.
-            return self.leaf(&items, depth);
+            return leaf(out, &items, depth);
         }
         let (below_cell, above_cell) = split_cell(&cell, axis, split);
         let mut below = Vec::new();
@@ -94,16 +109,27 @@ impl Builder<'_> {
         let kept_all = below.len().max(above.len()) == n;
         let bad_refines = bad_refines + u32::from(kept_all && below.len().min(above.len()) > 0);
         if bad_refines >= MAX_BAD_REFINES {
-            return self.leaf(&items, depth);
+            return leaf(out, &items, depth);
         }
         drop(items);
-        let index = self.out.push_interior(axis, split);
-        self.node(below_cell, below, depth + 1, bad_refines);
-        self.out.link_above(index);
-        self.node(above_cell, above, depth + 1, bad_refines);
+        let index = out.push_interior(axis, split);
+        let depth = depth + 1;
+        if below.len() >= PAR_SUBTREE && above.len() >= PAR_SUBTREE {
+            let (below, above) = rayon::join(
+                || self.subtree(below_cell, below, depth, bad_refines),
+                || self.subtree(above_cell, above, depth, bad_refines),
+            );
+            out.append(below);
+            out.link_above(index);
+            out.append(above);
+        } else {
+            self.node(out, below_cell, below, depth, bad_refines);
+            out.link_above(index);
+            self.node(out, above_cell, above, depth, bad_refines);
+        }
     }
+}
 
-    fn leaf(&mut self, items: &[Item], depth: u32) {
-        self.out.push_leaf(items.iter().map(|i| i.prim), depth);
-    }
+fn leaf(out: &mut FlatTree, items: &[Item], depth: u32) {
+    out.push_leaf(items.iter().map(|i| i.prim), depth);
 }

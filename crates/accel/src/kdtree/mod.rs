@@ -39,6 +39,15 @@ pub const MAX_DEPTH_LIMIT: u32 = 64;
 /// `KdTreeAccel::buildTree`; Mitsuba's `maxBadRefines` is the same 3).
 const MAX_BAD_REFINES: u32 = 3;
 
+/// The two children of a node are built at once (`rayon::join`) only when each holds at
+/// least this many primitives: a smaller subtree does not repay handing it to another
+/// thread. A constant rather than anything derived from the pool, like the BVH's; and
+/// since every subtree built apart is appended in depth-first order, the tree is the
+/// serial build's wherever the cuts fall. Joins nest no deeper than the tree, at most
+/// [`MAX_DEPTH_LIMIT`], so unlike the BVH's build no separate bound on their nesting is
+/// needed.
+const PAR_SUBTREE: usize = 4096;
+
 /// How a node's split plane is chosen.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum KdSplit {
@@ -128,7 +137,8 @@ pub struct KdTree<'p> {
 }
 
 impl<'p> KdTree<'p> {
-    /// Builds the tree over `prims` with `rule`, stopping at `limits`.
+    /// Builds the tree over `prims` with `rule`, stopping at `limits`, on the caller's
+    /// rayon pool; the tree is the same on any number of threads.
     pub fn build(prims: &'p PrimitiveSet, rule: KdSplit, limits: KdLimits) -> Self {
         let max_depth = limits
             .max_depth

@@ -140,6 +140,35 @@ impl FlatTree {
         self.nodes[index].tag |= (above as u32) << 2;
     }
 
+    /// Appends `piece`, a subtree built into a tree of its own with its root at index 0,
+    /// so that its root is the next node: its above-child indices move by the nodes
+    /// before it and its id offsets by the ids before it, which makes the layout exactly
+    /// the one building it in place would have written.
+    pub fn append(&mut self, piece: FlatTree) {
+        let base = self.nodes.len();
+        let id_base = self.ids.len();
+        assert!(
+            id_base <= u32::MAX as usize - piece.ids.len(),
+            "k-d tree id array overflow"
+        );
+        self.nodes.extend(piece.nodes.into_iter().map(|mut node| {
+            if !node.is_leaf() {
+                let above = node.above_child() as usize + base;
+                assert!(above <= MAX_FIELD, "a k-d tree holds at most 2^30 nodes");
+                node.tag = (above as u32) << 2 | node.tag & 3;
+            } else if node.prim_count() > 1 {
+                // A leaf of one primitive holds the id itself, not an offset.
+                node.data += id_base as u32;
+            }
+            node
+        }));
+        self.ids.extend(piece.ids);
+        self.interiors += piece.interiors;
+        self.leaves += piece.leaves;
+        self.prim_refs += piece.prim_refs;
+        self.depth = self.depth.max(piece.depth);
+    }
+
     /// Every node with the surface area of its cell, as the shared SAH cost function
     /// sees it; `root` is the root's cell.
     pub fn sah_nodes(&self, root: Aabb) -> impl Iterator<Item = SahNode> + '_ {
@@ -210,6 +239,47 @@ mod tests {
         assert_eq!(t.nodes[3].leaf_prims(&t.ids), &[] as &[u32]);
         assert_eq!((t.interiors, t.leaves, t.prim_refs, t.depth), (1, 3, 4, 1));
         assert_eq!(t.bytes(), 4 * 8 + 3 * 4);
+    }
+
+    /// Root, leaf, then an interior with a one-id and a three-id leaf: written in place
+    /// in `whole`, or its two subtrees written apart and appended in `spliced`.
+    #[test]
+    fn appended_pieces_are_the_tree_written_in_place() {
+        let subtree = |t: &mut FlatTree| {
+            let index = t.push_interior(0, 0.5);
+            t.push_leaf([4], 2);
+            t.link_above(index);
+            t.push_leaf([6, 1, 2], 2);
+        };
+        let mut whole = FlatTree::default();
+        let root = whole.push_interior(1, 2.0);
+        whole.push_leaf([8, 9], 1);
+        whole.link_above(root);
+        subtree(&mut whole);
+
+        let mut spliced = FlatTree::default();
+        let root = spliced.push_interior(1, 2.0);
+        let mut below = FlatTree::default();
+        below.push_leaf([8, 9], 1);
+        spliced.append(below);
+        spliced.link_above(root);
+        let mut above = FlatTree::default();
+        subtree(&mut above);
+        spliced.append(above);
+
+        assert_eq!(spliced.nodes, whole.nodes);
+        assert_eq!(spliced.ids, whole.ids);
+        assert_eq!(
+            (
+                spliced.interiors,
+                spliced.leaves,
+                spliced.prim_refs,
+                spliced.depth
+            ),
+            (whole.interiors, whole.leaves, whole.prim_refs, whole.depth)
+        );
+        assert_eq!(spliced.nodes[2].above_child(), 4);
+        assert_eq!(spliced.nodes[4].leaf_prims(&spliced.ids), &[1, 2, 6]);
     }
 
     #[test]

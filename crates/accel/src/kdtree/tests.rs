@@ -12,6 +12,7 @@ use crate::verify::Answers;
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use raylab_geom::{Triangle, Vec3};
+use std::collections::HashSet;
 
 /// A direction uniform in the cube `[-1, 1]³`, away from zero.
 fn dir(rng: &mut Pcg64Mcg) -> Vec3 {
@@ -619,4 +620,43 @@ fn trees_keep_their_exact_layout() {
         })
         .collect();
     assert!(got == WANT, "fingerprints changed; now:\n{table}");
+}
+
+/// Every rule builds the same tree on a pool of one thread as on a pool of four, and on
+/// both scenes the root's two children are large enough to have been built by a join.
+#[test]
+fn parallel_builds_are_the_same_tree_on_any_number_of_threads() {
+    for (name, prims) in fingerprinted_scenes() {
+        for (rule, limits) in rules() {
+            let on = |threads: usize| {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
+                pool.install(|| KdTree::build(&prims, rule, limits))
+            };
+            let one = on(1);
+            let root = one.nodes[0];
+            assert!(!root.is_leaf(), "{name} {rule:?} {limits:?}");
+            // In depth-first order the below subtree is the nodes up to the above child.
+            let distinct = |nodes: &[KdNode]| {
+                let leaves = nodes.iter().filter(|n| n.is_leaf());
+                let ids: HashSet<u32> = leaves
+                    .flat_map(|n| n.leaf_prims(&one.ids))
+                    .copied()
+                    .collect();
+                ids.len()
+            };
+            let (below, above) = one.nodes[1..].split_at(root.above_child() as usize - 1);
+            assert!(
+                distinct(below) >= PAR_SUBTREE && distinct(above) >= PAR_SUBTREE,
+                "{name} {rule:?} {limits:?}: the root's children were not joined"
+            );
+            let four = on(4);
+            assert!(
+                four.nodes == one.nodes && four.ids == one.ids,
+                "{name} {rule:?} {limits:?}: four threads build another tree than one"
+            );
+        }
+    }
 }
