@@ -13,9 +13,18 @@
 //! - Child intervals overlap by a relative [`PLANE_MARGIN`] around the plane crossing, so
 //!   a leaf the ray clips by a rounding error is visited rather than skipped. A ray lying
 //!   in a split plane (`0·∞ = NaN` crossing) visits both children over its whole interval.
+//!
+//! The pending far children on the stack never enter later than the ones below them, so
+//! once the top one starts beyond the best hit every one does, and the walk ends there.
+//! Front to back, a far child pushed deeper lies inside the near half of every node
+//! above it, but the margin lets its entry pass an outer far child's by up to twice the
+//! margin, and a ray in a split plane pushes its far child at the current entry, which
+//! may lie past them all; so each push lowers its entry to the one below it. A lower
+//! entry only makes the walk visit more, so the rules above still hold.
 
 use super::{KdTree, MAX_DEPTH_LIMIT};
 use crate::prims::PreparedRay;
+use crate::spatial::Reported;
 use crate::stats::Stats;
 use raylab_geom::{Hit, Ray};
 use std::ops::ControlFlow;
@@ -27,11 +36,45 @@ use std::ops::ControlFlow;
 const PLANE_MARGIN: f32 = 1.0 / 65536.0;
 
 /// A far child waiting on the stack with its ray interval.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 struct Pending {
     node: u32,
     t_enter: f32,
     t_exit: f32,
+}
+
+/// The far children waiting, front to back. No entry's `t_enter` is above the one below
+/// it, so when the top one starts beyond the best hit, every one does.
+struct Stack {
+    // One pending entry per level at most, and the build never goes deeper than the limit.
+    entries: [Pending; MAX_DEPTH_LIMIT as usize],
+    len: usize,
+}
+
+impl Stack {
+    fn new() -> Self {
+        Self {
+            entries: [Pending::default(); MAX_DEPTH_LIMIT as usize],
+            len: 0,
+        }
+    }
+
+    /// Pushes `p` with its `t_enter` lowered to the top entry's when it lies beyond it
+    /// (the module doc says when it can).
+    #[inline(always)]
+    fn push(&mut self, mut p: Pending) {
+        if let Some(below) = self.len.checked_sub(1) {
+            p.t_enter = p.t_enter.min(self.entries[below].t_enter);
+        }
+        self.entries[self.len] = p;
+        self.len += 1;
+    }
+
+    #[inline(always)]
+    fn pop(&mut self) -> Option<Pending> {
+        self.len = self.len.checked_sub(1)?;
+        Some(self.entries[self.len])
+    }
 }
 
 /// Slots of the per-ray mailbox: the most recently tested ids, by id modulo the size.
@@ -75,10 +118,8 @@ fn walk<S: Stats>(
         return ControlFlow::Continue(());
     };
     let inv_dir = pr.boxes.inv_dir();
-    // One pending entry per level at most, and the build never goes deeper than the limit.
     debug_assert!(tree.info.max_depth <= MAX_DEPTH_LIMIT);
-    let mut stack = [Pending::default(); MAX_DEPTH_LIMIT as usize];
-    let mut top = 0;
+    let mut stack = Stack::new();
     let mut index = 0u32;
     loop {
         stats.node_visited();
@@ -109,12 +150,13 @@ fn walk<S: Stats>(
             } else if near_exit < t_enter {
                 index = far;
             } else {
-                stack[top] = Pending {
+                // `max` ignores the NaN of a ray in the plane: the far child's interval
+                // is then the whole current one.
+                stack.push(Pending {
                     node: far,
                     t_enter: t_enter.max(far_enter),
                     t_exit,
-                };
-                top += 1;
+                });
                 index = near;
                 t_exit = t_exit.min(near_exit);
             }
@@ -122,24 +164,21 @@ fn walk<S: Stats>(
         }
         stats.leaf_visited();
         let cutoff = leaf(node.leaf_prims(&tree.ids), stats)?;
-        loop {
-            if top == 0 {
-                return ControlFlow::Continue(());
-            }
-            top -= 1;
-            let next = stack[top];
-            // Inclusive, and with the plane margin: a node entered at the best t may
-            // hold a smaller id, and the kernel's rounded t of a hit exactly on the
-            // entry plane can fall an ulp below the slab test's entry t (a ray through a
-            // shared edge lying in a split plane; see the stress suite's shared-edges
-            // case). Visiting one node too many never changes the answer.
-            if !(cutoff < next.t_enter * (1.0 - PLANE_MARGIN)) {
-                index = next.node;
-                t_enter = next.t_enter;
-                t_exit = next.t_exit;
-                break;
-            }
+        let Some(next) = stack.pop() else {
+            return ControlFlow::Continue(());
+        };
+        // Inclusive, and with the plane margin: a node entered at the best t may hold a
+        // smaller id, and the kernel's rounded t of a hit exactly on the entry plane can
+        // fall an ulp below the slab test's entry t (a ray through a shared edge lying
+        // in a split plane; see the stress suite's shared-edges case). Visiting one node
+        // too many never changes the answer. The entries below enter no earlier than
+        // this one, so when it is skipped, so are they.
+        if cutoff < next.t_enter * (1.0 - PLANE_MARGIN) {
+            return ControlFlow::Continue(());
         }
+        index = next.node;
+        t_enter = next.t_enter;
+        t_exit = next.t_exit;
     }
 }
 
@@ -172,9 +211,8 @@ pub(super) fn for_each_hit<S: Stats, F: FnMut(Hit) -> ControlFlow<()>>(
 ) -> ControlFlow<()> {
     let pr = PreparedRay::new(ray);
     let mut mailbox = KdMailbox::new();
-    // The mailbox may forget; this list of reported ids does not. It only allocates once a
-    // hit has been reported and the caller asked for more.
-    let mut reported: Vec<u32> = Vec::new();
+    // The mailbox may forget; the set of reported ids does not.
+    let mut reported = Reported::new();
     walk(tree, &pr, stats, |ids, stats| {
         for &id in ids {
             if mailbox.seen(id) {
@@ -182,12 +220,53 @@ pub(super) fn for_each_hit<S: Stats, F: FnMut(Hit) -> ControlFlow<()>>(
             }
             stats.prim_tested();
             if let Some(h) = tree.prims.intersect(id, &pr)
-                && !reported.contains(&id)
+                && reported.insert(id)
             {
                 f(h)?;
-                reported.push(id);
             }
         }
         ControlFlow::Continue(f32::INFINITY)
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+    use rand_pcg::Pcg64Mcg;
+
+    /// Pushed in any order, entries come out with `t_enter` never rising towards the top,
+    /// each lowered to the one below it at most, never raised.
+    #[test]
+    fn the_stack_keeps_entries_ordered_by_lowering_them() {
+        let mut rng = Pcg64Mcg::seed_from_u64(4);
+        let mut stack = Stack::new();
+        let mut pushed = Vec::new();
+        for node in 0..10_000 {
+            if stack.len == MAX_DEPTH_LIMIT as usize
+                || (stack.len > 0 && rng.random::<f32>() < 0.45)
+            {
+                let want = pushed.pop();
+                assert_eq!(stack.pop(), want);
+                continue;
+            }
+            let p = Pending {
+                node,
+                t_enter: rng.random::<f32>() * 10.0,
+                t_exit: 20.0,
+            };
+            let below = pushed.last().map_or(f32::INFINITY, |b: &Pending| b.t_enter);
+            stack.push(p);
+            pushed.push(Pending {
+                t_enter: p.t_enter.min(below),
+                ..p
+            });
+            let live = &stack.entries[..stack.len];
+            assert!(live.windows(2).all(|w| w[1].t_enter <= w[0].t_enter));
+        }
+        while let Some(p) = stack.pop() {
+            assert_eq!(Some(p), pushed.pop());
+        }
+        assert!(pushed.is_empty());
+    }
 }
