@@ -583,7 +583,8 @@ fn fingerprinted_scenes() -> [(&'static str, PrimitiveSet); 2] {
 }
 
 /// Every rule builds exactly the tree it built before the builds were made allocation-free
-/// and parallel. The expected values were obtained by running this test on the serial
+/// and parallel. `WANT` holds, per scene and index into [`rules`], the node count, the id
+/// count and [`fingerprint`]'s hash. They were obtained by running this test on the serial
 /// builds of commit b902921 (before any build change): its failure message prints every
 /// actual fingerprint in the form of `WANT`, which was pasted in. A change that is meant
 /// to change trees updates them the same way, and says so.
