@@ -64,6 +64,12 @@ impl KdNode {
             n => &ids[self.data as usize..self.data as usize + n as usize],
         }
     }
+
+    /// Both words as stored, for tests that fingerprint a tree's exact layout.
+    #[cfg(test)]
+    pub(super) fn words(&self) -> [u32; 2] {
+        [self.tag, self.data]
+    }
 }
 
 /// The flat tree under construction and, once built, as traversed: nodes in depth-first
@@ -83,32 +89,35 @@ pub(super) struct FlatTree {
 }
 
 impl FlatTree {
-    /// Appends a leaf holding `prims` (sorted, so that the layout is deterministic).
-    pub fn push_leaf(&mut self, prims: &mut [u32], depth: u32) {
+    /// Appends a leaf holding the primitives `prims` yields, sorted so that the layout is
+    /// deterministic. They are collected in the id array itself, so a leaf allocates
+    /// nothing of its own.
+    pub fn push_leaf(&mut self, prims: impl IntoIterator<Item = u32>, depth: u32) {
+        let offset = self.ids.len();
+        self.ids.extend(prims);
+        let count = self.ids.len() - offset;
         assert!(
-            prims.len() <= MAX_FIELD,
+            count <= MAX_FIELD,
             "a k-d tree leaf holds at most 2^30 - 1 primitives"
         );
-        prims.sort_unstable();
-        let data = match prims {
-            [] => 0,
-            [one] => *one,
+        let data = match count {
+            0 => 0,
+            1 => self.ids.pop().expect("the leaf's one id"),
             _ => {
-                let offset = self.ids.len();
                 assert!(
-                    offset <= u32::MAX as usize - prims.len(),
+                    self.ids.len() <= u32::MAX as usize,
                     "k-d tree id array overflow"
                 );
-                self.ids.extend_from_slice(prims);
+                self.ids[offset..].sort_unstable();
                 offset as u32
             }
         };
         self.nodes.push(KdNode {
             data,
-            tag: (prims.len() as u32) << 2 | LEAF_TAG,
+            tag: (count as u32) << 2 | LEAF_TAG,
         });
         self.leaves += 1;
-        self.prim_refs += prims.len() as u64;
+        self.prim_refs += count as u64;
         self.depth = self.depth.max(depth);
     }
 
@@ -129,6 +138,35 @@ impl FlatTree {
         let above = self.nodes.len();
         assert!(above <= MAX_FIELD, "a k-d tree holds at most 2^30 nodes");
         self.nodes[index].tag |= (above as u32) << 2;
+    }
+
+    /// Appends `piece`, a subtree built into a tree of its own with its root at index 0,
+    /// so that its root is the next node: its above-child indices move by the nodes
+    /// before it and its id offsets by the ids before it, which makes the layout exactly
+    /// the one building it in place would have written.
+    pub fn append(&mut self, piece: FlatTree) {
+        let base = self.nodes.len();
+        let id_base = self.ids.len();
+        assert!(
+            id_base <= u32::MAX as usize - piece.ids.len(),
+            "k-d tree id array overflow"
+        );
+        self.nodes.extend(piece.nodes.into_iter().map(|mut node| {
+            if !node.is_leaf() {
+                let above = node.above_child() as usize + base;
+                assert!(above <= MAX_FIELD, "a k-d tree holds at most 2^30 nodes");
+                node.tag = (above as u32) << 2 | node.tag & 3;
+            } else if node.prim_count() > 1 {
+                // A leaf of one primitive holds the id itself, not an offset.
+                node.data += id_base as u32;
+            }
+            node
+        }));
+        self.ids.extend(piece.ids);
+        self.interiors += piece.interiors;
+        self.leaves += piece.leaves;
+        self.prim_refs += piece.prim_refs;
+        self.depth = self.depth.max(piece.depth);
     }
 
     /// Every node with the surface area of its cell, as the shared SAH cost function
@@ -187,10 +225,10 @@ mod tests {
     fn fields_round_trip_through_the_packing() {
         let mut t = FlatTree::default();
         let root = t.push_interior(2, -1.25);
-        t.push_leaf(&mut [7], 1);
+        t.push_leaf([7], 1);
         t.link_above(root);
-        t.push_leaf(&mut [9, 3, 5], 1);
-        t.push_leaf(&mut [], 1);
+        t.push_leaf([9, 3, 5], 1);
+        t.push_leaf([], 1);
         let n = t.nodes[root];
         assert!(!n.is_leaf());
         assert_eq!((n.axis(), n.split(), n.above_child()), (2, -1.25, 2));
@@ -201,6 +239,47 @@ mod tests {
         assert_eq!(t.nodes[3].leaf_prims(&t.ids), &[] as &[u32]);
         assert_eq!((t.interiors, t.leaves, t.prim_refs, t.depth), (1, 3, 4, 1));
         assert_eq!(t.bytes(), 4 * 8 + 3 * 4);
+    }
+
+    /// Root, leaf, then an interior with a one-id and a three-id leaf: written in place
+    /// in `whole`, or its two subtrees written apart and appended in `spliced`.
+    #[test]
+    fn appended_pieces_are_the_tree_written_in_place() {
+        let subtree = |t: &mut FlatTree| {
+            let index = t.push_interior(0, 0.5);
+            t.push_leaf([4], 2);
+            t.link_above(index);
+            t.push_leaf([6, 1, 2], 2);
+        };
+        let mut whole = FlatTree::default();
+        let root = whole.push_interior(1, 2.0);
+        whole.push_leaf([8, 9], 1);
+        whole.link_above(root);
+        subtree(&mut whole);
+
+        let mut spliced = FlatTree::default();
+        let root = spliced.push_interior(1, 2.0);
+        let mut below = FlatTree::default();
+        below.push_leaf([8, 9], 1);
+        spliced.append(below);
+        spliced.link_above(root);
+        let mut above = FlatTree::default();
+        subtree(&mut above);
+        spliced.append(above);
+
+        assert_eq!(spliced.nodes, whole.nodes);
+        assert_eq!(spliced.ids, whole.ids);
+        assert_eq!(
+            (
+                spliced.interiors,
+                spliced.leaves,
+                spliced.prim_refs,
+                spliced.depth
+            ),
+            (whole.interiors, whole.leaves, whole.prim_refs, whole.depth)
+        );
+        assert_eq!(spliced.nodes[2].above_child(), 4);
+        assert_eq!(spliced.nodes[4].leaf_prims(&spliced.ids), &[1, 2, 6]);
     }
 
     #[test]
@@ -218,9 +297,9 @@ mod tests {
     fn sah_nodes_carry_cell_areas() {
         let mut t = FlatTree::default();
         let root = t.push_interior(0, 0.25);
-        t.push_leaf(&mut [0], 1);
+        t.push_leaf([0], 1);
         t.link_above(root);
-        t.push_leaf(&mut [1, 2], 1);
+        t.push_leaf([1, 2], 1);
         let cell = Aabb::new(Vec3::ZERO, Vec3::ONE);
         let nodes: Vec<_> = t.sah_nodes(cell).collect();
         assert_eq!(
