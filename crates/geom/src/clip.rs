@@ -4,59 +4,13 @@
 //! not clip; it splits on unclipped bounds.
 
 use crate::{Aabb, DVec3, Triangle};
+use smallvec::SmallVec;
 
-/// Vertices a polygon keeps on the stack: a plane adds at most one vertex to a convex
-/// polygon, so a triangle cut by the six planes of a box has at most 3 + 6.
-const INLINE_VERTICES: usize = 9;
-
-/// The polygon being clipped, on the stack. The computed polygon is convex only up to
-/// rounding, and a plane through a nearly collinear run of its vertices could add more
-/// than one, so the bound of nine is not taken on trust: vertices past it go to the
-/// heap, and a clip that had them gives the same answer as one that did not.
-struct Polygon {
-    inline: [DVec3; INLINE_VERTICES],
-    spill: Vec<DVec3>,
-    len: usize,
-}
-
-impl Polygon {
-    fn new() -> Self {
-        Self {
-            inline: [DVec3::ZERO; INLINE_VERTICES],
-            spill: Vec::new(),
-            len: 0,
-        }
-    }
-
-    fn clear(&mut self) {
-        self.spill.clear();
-        self.len = 0;
-    }
-
-    fn push(&mut self, p: DVec3) {
-        if self.len < INLINE_VERTICES {
-            self.inline[self.len] = p;
-        } else {
-            self.spill.push(p);
-        }
-        self.len += 1;
-    }
-
-    #[inline]
-    fn get(&self, i: usize) -> DVec3 {
-        if i < INLINE_VERTICES {
-            self.inline[i]
-        } else {
-            self.spill[i - INLINE_VERTICES]
-        }
-    }
-
-    fn iter(&self) -> impl Iterator<Item = &DVec3> {
-        self.inline[..self.len.min(INLINE_VERTICES)]
-            .iter()
-            .chain(&self.spill)
-    }
-}
+/// The polygon being clipped, on the stack: a plane adds at most one vertex to a convex
+/// polygon, so a triangle cut by the six planes of a box has at most 3 + 6. The computed
+/// polygon is convex only up to rounding, so the bound is not taken on trust: a vertex
+/// past it goes to the heap.
+type Polygon = SmallVec<[DVec3; 9]>;
 
 /// The bounds of `tri ∩ clip`: Sutherland–Hodgman against the six planes in f64, the
 /// result rounded outwards to f32 and kept inside `clip`. Empty when they do not meet.
@@ -68,11 +22,8 @@ pub fn clip_triangle_bounds(tri: &Triangle, clip: &Aabb) -> Aabb {
     if clip.contains(tb.min) && clip.contains(tb.max) {
         return tb;
     }
-    let (mut first, mut second) = (Polygon::new(), Polygon::new());
-    let (mut poly, mut next) = (&mut first, &mut second);
-    for p in &tri.v {
-        poly.push(p.as_dvec3());
-    }
+    let mut poly: Polygon = tri.v.iter().map(|p| p.as_dvec3()).collect();
+    let mut next = Polygon::new();
     for axis in 0..3 {
         for (plane, keep_above) in [
             (clip.min[axis] as f64, true),
@@ -86,9 +37,9 @@ pub fn clip_triangle_bounds(tri: &Triangle, clip: &Aabb) -> Aabb {
                     p[axis] <= plane
                 }
             };
-            for i in 0..poly.len {
-                let a = poly.get(i);
-                let b = poly.get((i + 1) % poly.len);
+            for i in 0..poly.len() {
+                let a = poly[i];
+                let b = poly[(i + 1) % poly.len()];
                 let (ia, ib) = (inside(&a), inside(&b));
                 if ia {
                     next.push(a);
@@ -101,7 +52,7 @@ pub fn clip_triangle_bounds(tri: &Triangle, clip: &Aabb) -> Aabb {
                 }
             }
             std::mem::swap(&mut poly, &mut next);
-            if poly.len == 0 {
+            if poly.is_empty() {
                 return Aabb::EMPTY;
             }
         }
@@ -206,21 +157,6 @@ mod tests {
                     assert!(b.contains(p), "{p} outside {b:?}");
                 }
             }
-        }
-    }
-
-    #[test]
-    fn a_polygon_keeps_vertices_past_its_inline_capacity_in_order() {
-        let mut p = Polygon::new();
-        for round in 0..2 {
-            p.clear();
-            let points: Vec<DVec3> = (0..20).map(|i| DVec3::splat((i + round) as f64)).collect();
-            for &q in &points {
-                p.push(q);
-            }
-            assert_eq!(p.len, 20);
-            assert!((0..20).all(|i| p.get(i) == points[i]));
-            assert!(p.iter().eq(&points));
         }
     }
 
