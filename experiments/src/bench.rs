@@ -407,6 +407,7 @@ fn records(rows: &[Row], scene: &Scene, kind: &str, args: &BenchArgs, commit: &s
                 boxes_per_ray: r.boxes_per_ray,
                 prims_per_ray: r.prims_per_ray,
                 mem_bytes: Some(r.info.bytes),
+                bytes_per_prim: crate::record::per_prim(r.info.bytes, scene.prims.len() as u64),
                 sah_cost: r.info.sah_cost,
                 isa: crate::record::isa_column(r.info.isa),
                 measured_cost: r.boxes_per_ray.zip(r.prims_per_ray).map(|(b, p)| {

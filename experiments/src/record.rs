@@ -96,6 +96,9 @@ pub struct Record {
     pub prims_per_ray: Option<f64>,
     /// Memory owned by the structure.
     pub mem_bytes: Option<u64>,
+    /// `mem_bytes` per primitive of the scene, so that scenes of any size compare.
+    #[serde(default)]
+    pub bytes_per_prim: Option<f64>,
     /// Predicted cost under the shared SAH scoring function.
     pub sah_cost: Option<f64>,
     /// Measured cost per ray under the same constants.
@@ -122,6 +125,11 @@ pub struct Record {
     /// baseline only.
     #[serde(default)]
     pub isa: String,
+}
+
+/// `bytes` per primitive of a scene of `prims` (none for an empty scene).
+pub fn per_prim(bytes: u64, prims: u64) -> Option<f64> {
+    (prims > 0).then(|| bytes as f64 / prims as f64)
 }
 
 impl Record {

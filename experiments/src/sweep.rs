@@ -419,6 +419,7 @@ impl Unit<'_> {
                 boxes_per_ray: boxes.map(|c| c as f64 / n),
                 prims_per_ray: prims.map(|c| c as f64 / n),
                 mem_bytes: Some(b.info.bytes),
+                bytes_per_prim: crate::record::per_prim(b.info.bytes, scene.prims.len() as u64),
                 sah_cost: b.info.sah_cost,
                 isa: crate::record::isa_column(b.info.isa),
                 // Only where both terms were counted: a missing count is not a zero.

@@ -45,6 +45,7 @@ fn bench_writes_a_row_per_structure_and_run_json() {
         "nodes_per_ray",
         "prims_per_ray",
         "mem_bytes",
+        "bytes_per_prim",
         "sah_cost",
         "mismatches",
         "verified",
