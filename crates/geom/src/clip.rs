@@ -22,8 +22,10 @@ pub fn clip_triangle_bounds(tri: &Triangle, clip: &Aabb) -> Aabb {
     if clip.contains(tb.min) && clip.contains(tb.max) {
         return tb;
     }
-    let mut poly: Polygon = tri.v.iter().map(|p| p.as_dvec3()).collect();
-    let mut next = Polygon::new();
+    let mut first: Polygon = tri.v.iter().map(|p| p.as_dvec3()).collect();
+    let mut second = Polygon::new();
+    // Swapping the references, not the 200-byte inline buffers, after each plane.
+    let (mut poly, mut next) = (&mut first, &mut second);
     for axis in 0..3 {
         for (plane, keep_above) in [
             (clip.min[axis] as f64, true),
