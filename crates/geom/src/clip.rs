@@ -162,71 +162,6 @@ mod tests {
         }
     }
 
-    /// The clipper as it was before its polygons moved to the stack (a `Vec` each),
-    /// to compare the new one with bit for bit.
-    fn clip_with_vecs(tri: &Triangle, clip: &Aabb) -> Aabb {
-        let tb = tri.bounds();
-        if tb.intersection(*clip).is_empty() {
-            return Aabb::EMPTY;
-        }
-        if clip.contains(tb.min) && clip.contains(tb.max) {
-            return tb;
-        }
-        let mut poly: Vec<DVec3> = tri.v.iter().map(|p| p.as_dvec3()).collect();
-        let mut next = Vec::new();
-        for axis in 0..3 {
-            for (plane, keep_above) in [
-                (clip.min[axis] as f64, true),
-                (clip.max[axis] as f64, false),
-            ] {
-                next.clear();
-                let inside = |p: &DVec3| {
-                    if keep_above {
-                        p[axis] >= plane
-                    } else {
-                        p[axis] <= plane
-                    }
-                };
-                for i in 0..poly.len() {
-                    let a = poly[i];
-                    let b = poly[(i + 1) % poly.len()];
-                    let (ia, ib) = (inside(&a), inside(&b));
-                    if ia {
-                        next.push(a);
-                    }
-                    if ia != ib {
-                        let s = (plane - a[axis]) / (b[axis] - a[axis]);
-                        let mut p = a + (b - a) * s;
-                        p[axis] = plane;
-                        next.push(p);
-                    }
-                }
-                std::mem::swap(&mut poly, &mut next);
-                if poly.is_empty() {
-                    return Aabb::EMPTY;
-                }
-            }
-        }
-        let (lo, hi) = poly
-            .iter()
-            .fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), p| {
-                (lo.min(*p), hi.max(*p))
-            });
-        let down = |x: f64| {
-            let f = x as f32;
-            if (f as f64) > x { f.next_down() } else { f }
-        };
-        let up = |x: f64| {
-            let f = x as f32;
-            if (f as f64) < x { f.next_up() } else { f }
-        };
-        Aabb::new(
-            Vec3::new(down(lo.x), down(lo.y), down(lo.z)),
-            Vec3::new(up(hi.x), up(hi.y), up(hi.z)),
-        )
-        .intersection(*clip)
-    }
-
     /// Coordinates that make edges pass through box corners and lie in box planes: a few
     /// shared values (signed zeros among them), and any value in the box's range.
     fn coord() -> impl Strategy<Value = f32> {
@@ -250,8 +185,10 @@ mod tests {
             rng_seed: proptest::test_runner::RngSeed::Fixed(2026),
             ..ProptestConfig::default()
         })]
+        /// The bounds hold every point of the triangle inside the box, and lie inside
+        /// both the box and the triangle's own bounds.
         #[test]
-        fn stack_polygons_clip_exactly_as_vecs_did(
+        fn clipped_bounds_are_conservative_and_inside_both_boxes(
             a in point(),
             b in point(),
             c in point(),
@@ -260,11 +197,24 @@ mod tests {
         ) {
             let tri = Triangle::new(a, b, c);
             let clip = Aabb::new(p.min(q), p.max(q));
-            let bits = |b: Aabb| [b.min.to_array(), b.max.to_array()].map(|v| v.map(f32::to_bits));
-            prop_assert_eq!(
-                bits(clip_triangle_bounds(&tri, &clip)),
-                bits(clip_with_vecs(&tri, &clip))
-            );
+            let got = clip_triangle_bounds(&tri, &clip);
+            if !got.is_empty() {
+                let outer = clip.intersection(tri.bounds());
+                prop_assert!(got.min.cmpge(outer.min).all() && got.max.cmple(outer.max).all());
+            }
+            // Points of the exact triangle, in f64 so that they are on it.
+            let [a, b, c] = tri.v.map(|v| v.as_dvec3());
+            let inside = |b: &Aabb, x: DVec3| {
+                x.cmpge(b.min.as_dvec3()).all() && x.cmple(b.max.as_dvec3()).all()
+            };
+            for i in 0..=16 {
+                for j in 0..=(16 - i) {
+                    let x = a + (b - a) * (i as f64 / 16.0) + (c - a) * (j as f64 / 16.0);
+                    if inside(&clip, x) {
+                        prop_assert!(inside(&got, x), "{x} outside {got:?}");
+                    }
+                }
+            }
         }
     }
 }

@@ -223,27 +223,7 @@ fn degenerate_scenes_build_and_answer() {
 #[test]
 fn far_origins_walk_only_the_cells_near_the_ray() {
     let prims = PrimitiveSet::new(soup(3000, 0.05, 13), spheres(5, 13)).unwrap();
-    let s = Grid::build(&prims, 2.0, true, 1);
-    // 10^4 scene sizes: far beyond the margin's reach, so the tube walk is used.
-    let (near, far) = near_and_far_rays(&prims, 400, 1e4, 13);
-    assert!(far.iter().all(|r| !s.tol.covers(r)));
-    assert_matches_naive("grid", &s, &far);
-    let (tested_near, tested_far) = (prims_tested(&s, &near), prims_tested(&s, &far));
-    assert!(
-        tested_far <= 2 * tested_near,
-        "{tested_far} primitive tests from afar against {tested_near} near"
-    );
-    // Even from afar a ray is nowhere near testing everything.
-    assert!(tested_far < far.len() as u64 * prims.len() as u64 / 20);
-    // And from where the f32 origin is itself coarser than the scene.
-    let pinned = [Vec3::new(1e6, -3e5, 2e5), Vec3::new(-2e5, 1e6, 3e5)];
-    let rays: Vec<Ray> = (0..200)
-        .map(|i| {
-            let far = pinned[i % 2];
-            Ray::new(far, prims.prim_bounds(i as u32).center() - far)
-        })
-        .collect();
-    assert_matches_naive("grid", &s, &rays);
+    crate::spatial::assert_far_rays_walk_near_cells("grid", &Grid::build(&prims, 2.0, true, 1));
 }
 
 #[test]

@@ -1,9 +1,7 @@
 use super::traverse::{first_child, next_child};
 use super::*;
 use crate::stats::{Counters, NoStats};
-use crate::testing::{
-    assert_matches_naive, near_and_far_rays, prims_tested, soup, spheres, tricky_rays, unit_point,
-};
+use crate::testing::{assert_matches_naive, soup, spheres, tricky_rays, unit_point};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use raylab_geom::{Sphere, Triangle, Vec3};
@@ -228,27 +226,7 @@ fn one_huge_triangle_among_tiny_ones() {
 #[test]
 fn far_origins_walk_only_the_cells_near_the_ray() {
     let prims = PrimitiveSet::new(soup(3000, 0.05, 13), spheres(5, 13)).unwrap();
-    let s = Octree::build(&prims, 8, 4);
-    // 10^4 scene sizes: far beyond the margin's reach, so the tube walk is used.
-    let (near, far) = near_and_far_rays(&prims, 400, 1e4, 13);
-    assert!(far.iter().all(|r| !s.tol.covers(r)));
-    assert_matches_naive("octree", &s, &far);
-    let (tested_near, tested_far) = (prims_tested(&s, &near), prims_tested(&s, &far));
-    assert!(
-        tested_far <= 2 * tested_near,
-        "{tested_far} primitive tests from afar against {tested_near} near"
-    );
-    // Even from afar a ray is nowhere near testing everything.
-    assert!(tested_far < far.len() as u64 * prims.len() as u64 / 20);
-    // And from where the f32 origin is itself coarser than the scene.
-    let pinned = [Vec3::new(1e6, -3e5, 2e5), Vec3::new(-2e5, 1e6, 3e5)];
-    let rays: Vec<Ray> = (0..200)
-        .map(|i| {
-            let far = pinned[i % 2];
-            Ray::new(far, prims.prim_bounds(i as u32).center() - far)
-        })
-        .collect();
-    assert_matches_naive("octree", &s, &rays);
+    crate::spatial::assert_far_rays_walk_near_cells("octree", &Octree::build(&prims, 8, 4));
 }
 
 #[test]

@@ -458,6 +458,37 @@ pub(crate) fn any_hit<W: CellWalk, S: Stats, const MAILBOX: bool>(
     .is_break()
 }
 
+/// Checks a walk on rays from 10^4 scene sizes away, far beyond the margin's reach:
+/// answers exactly naive's, at most twice the primitive tests of the same lines started
+/// near the scene, and the same from fixed origins a million units away.
+#[cfg(test)]
+pub(crate) fn assert_far_rays_walk_near_cells<W: CellWalk + crate::Accelerator>(what: &str, w: &W) {
+    use crate::testing::{assert_matches_naive, near_and_far_rays, prims_tested};
+    let prims = CellWalk::prims(w);
+    let (near, far) = near_and_far_rays(prims, 400, 1e4, 13);
+    assert!(far.iter().all(|r| !w.tolerance().covers(r)));
+    assert_matches_naive(what, w, &far);
+    let (tested_near, tested_far) = (prims_tested(w, &near), prims_tested(w, &far));
+    assert!(
+        tested_far <= 2 * tested_near,
+        "{what}: {tested_far} primitive tests from afar against {tested_near} near"
+    );
+    // Even from afar a ray is nowhere near testing everything.
+    assert!(tested_far < far.len() as u64 * prims.len() as u64 / 20);
+    // And from where the f32 origin is itself coarser than the scene.
+    let pinned = [
+        glam::Vec3::new(1e6, -3e5, 2e5),
+        glam::Vec3::new(-2e5, 1e6, 3e5),
+    ];
+    let rays: Vec<Ray> = (0..200)
+        .map(|i| {
+            let far = pinned[i % 2];
+            Ray::new(far, prims.prim_bounds(i as u32).center() - far)
+        })
+        .collect();
+    assert_matches_naive(what, w, &rays);
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
