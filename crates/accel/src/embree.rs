@@ -142,8 +142,15 @@ impl Accelerator for Embree<'_> {
     ) -> ControlFlow<()> {
         let mut from = ray.tmin;
         while let Some(h) = self.nearest(ray, from) {
-            f(h)?;
-            from = h.t;
+            // Embree's kernels may return a hit at or before the `tnear` they were given
+            // (seen on an AVX2 machine): such a hit was reported already, and taking its
+            // `t` as the next start would ask for it again forever.
+            if h.t > from {
+                f(h)?;
+                from = h.t;
+            } else {
+                from = from.next_up();
+            }
         }
         ControlFlow::Continue(())
     }
