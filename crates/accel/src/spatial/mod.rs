@@ -94,10 +94,7 @@ impl Tolerance {
 
     /// `bounds` grown by the margin on every side.
     pub fn pad(&self, bounds: &Aabb) -> Aabb {
-        Aabb::new(
-            bounds.min - glam::Vec3::splat(self.margin),
-            bounds.max + glam::Vec3::splat(self.margin),
-        )
+        grown(bounds, self.margin)
     }
 
     /// Whether the margin covers this ray's rounding, so that walking cells is exact.
