@@ -33,8 +33,9 @@ pub struct BenchArgs {
     /// Structures to measure, e.g. `bvh,obvhs-cwbvh,obvhs-bvh2`, or `all`.
     #[arg(long)]
     accel: String,
-    /// Ray kind: primary, shadow, secondary or random. With `--rays-file`, only which
-    /// query is timed: any hit for shadow, closest hit for the others.
+    /// Ray kind: primary, shadow, reflection, refraction, secondary or random. With
+    /// `--rays-file`, only which query is timed: any hit for shadow, closest hit for the
+    /// others.
     #[arg(long, default_value = "random", value_parser = crate::args::ray_kind)]
     kind: RayKind,
     /// Time these rays (the CSV `raylab trace` reads: ox,oy,oz,dx,dy,dz and optionally

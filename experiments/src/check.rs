@@ -25,7 +25,8 @@ pub struct CheckArgs {
     /// Structures to check, e.g. `naive,grid:lambda=4`, or `all`.
     #[arg(long)]
     accel: String,
-    /// Ray kinds, comma-separated (primary, shadow, secondary, random), or `all`.
+    /// Ray kinds, comma-separated (primary, shadow, reflection, refraction, secondary,
+    /// random), or `all`.
     #[arg(long, default_value = "all")]
     kinds: String,
     /// Rays per kind (shadow and secondary sets can come out smaller).

@@ -69,3 +69,49 @@ fn ray_sets_are_deterministic_and_seeded() {
         }
     }
 }
+
+/// The reflection and refraction sets are made from the same primary hits in the same
+/// order, so ray i of each leaves the point where primary ray i (of those that hit)
+/// landed. From the incoming direction d and the reflected one r the facing normal is
+/// n ∝ r − d; the refracted ray must then go through the surface and obey Snell's law
+/// with index 1.5 (every surface of `spheres` is entered from outside), or be the
+/// mirror ray where total internal reflection leaves none.
+#[test]
+fn reflection_and_refraction_sets_obey_the_mirror_law_and_snell() {
+    let scene = raylab_datasets::resolve("builtin:spheres").unwrap();
+    let naive = Built::naive(&scene.prims);
+    let count = 400;
+    let incoming: Vec<_> = generate_rays(&scene, &naive.accel, RayKind::Primary, count, SEED)
+        .into_iter()
+        .filter(|r| {
+            scene
+                .intersect(r, raylab_geom::ClosestHit::closest(&naive.accel, r))
+                .is_some_and(|h| h.normal != glam::Vec3::ZERO)
+        })
+        .map(|r| r.dir)
+        .collect();
+    let mirror = generate_rays(&scene, &naive.accel, RayKind::Reflection, count, SEED);
+    let through = generate_rays(&scene, &naive.accel, RayKind::Refraction, count, SEED);
+    assert!(incoming.len() > count / 2, "{} hits", incoming.len());
+    assert_eq!(
+        (mirror.len(), through.len()),
+        (incoming.len(), incoming.len())
+    );
+    let mut refracted = 0;
+    for ((d, r), t) in incoming.iter().zip(&mirror).zip(&through) {
+        let n = (r.dir - *d).normalize();
+        assert!(
+            (d.dot(n) + r.dir.dot(n)).abs() < 1e-5,
+            "mirror law: {d} {r:?}"
+        );
+        assert!((t.dir.length() - 1.0).abs() < 1e-5, "unit: {t:?}");
+        if t.dir == r.dir {
+            continue;
+        }
+        refracted += 1;
+        assert!(t.dir.dot(n) < 0.0, "goes through: {t:?} n {n}");
+        let (sin_i, sin_t) = (d.cross(n).length(), t.dir.cross(n).length());
+        assert!((sin_t * 1.5 - sin_i).abs() < 1e-4, "Snell: {sin_i} {sin_t}");
+    }
+    assert!(refracted > incoming.len() / 2, "{refracted} refracted");
+}

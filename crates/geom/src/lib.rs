@@ -16,6 +16,7 @@ pub mod clip;
 pub mod float;
 pub mod hit;
 pub mod offset;
+pub mod optics;
 pub mod params;
 pub mod plane;
 pub mod prims;

@@ -11,7 +11,6 @@
 
 pub mod heatmap;
 pub mod image;
-pub mod optics;
 pub mod options;
 pub mod shade;
 pub mod shadow;
@@ -22,6 +21,8 @@ pub mod trace;
 pub use heatmap::{HeatMap, HeatMetric, colour_scale, heat_map};
 pub use image::{Image, ImageFormat, encode_png};
 pub use options::{OriginOffset, RenderError, RenderOptions, SkipRules};
+/// Reflection, refraction and Fresnel weights live in geom, where the ray sets use them too.
+pub use raylab_geom::optics;
 pub use stats::RenderStats;
 pub use tiles::{Render, render};
 pub use trace::{TraceContext, Tracer};

@@ -1,11 +1,11 @@
 //! The recursion: `trace(ray, depth, strength)` of Whitted 1980, with the three
 //! termination criteria and the zero-coefficient skip rule.
 
-use crate::optics::{reflect, refract, schlick};
 use crate::options::{OriginOffset, RenderError, RenderOptions, validate_scene};
 use crate::stats::RenderStats;
 use glam::Vec3;
 use raylab_accel::{Accelerator, Stats};
+use raylab_geom::optics::{reflect, refract, schlick};
 use raylab_geom::{Ray, offset_fixed, offset_ray_origin};
 use raylab_scene::Scene;
 

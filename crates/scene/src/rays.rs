@@ -1,10 +1,13 @@
-//! The four ray sets every structure is measured on (primary, shadow, secondary,
-//! random), made once per scene from a seed so that every structure traces the same rays.
+//! The ray sets every structure is measured on (primary, shadow, reflection, refraction,
+//! secondary, random), made once per scene from a seed so that every structure traces the
+//! same rays. All but random are the rays a Whitted renderer traces for the scene's
+//! camera: they start at its primary hits.
 
 use crate::scene::Scene;
 use glam::Vec3;
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
+use raylab_geom::optics::{reflect, refract};
 use raylab_geom::{ClosestHit, Ray, offset_ray_origin};
 use serde::{Deserialize, Serialize};
 
@@ -16,6 +19,13 @@ pub enum RayKind {
     Primary,
     /// From primary hits to each light, ending just before it: any-hit queries.
     Shadow,
+    /// From primary hits, the mirror direction: what the renderer traces from a
+    /// reflective surface, whatever the surface's own material.
+    Reflection,
+    /// From primary hits, through the surface as if it were glass of index 1.5 (or the
+    /// material's own index where it transmits), the mirror direction where total
+    /// internal reflection leaves no refracted ray.
+    Refraction,
     /// From primary hits, alternately mirror-reflected and cosine-distributed bounces.
     Secondary,
     /// Origins uniform in the scene bounds, directions uniform on the sphere: incoherent.
@@ -24,9 +34,11 @@ pub enum RayKind {
 
 impl RayKind {
     /// Every kind, in report order.
-    pub const ALL: [RayKind; 4] = [
+    pub const ALL: [RayKind; 6] = [
         RayKind::Primary,
         RayKind::Shadow,
+        RayKind::Reflection,
+        RayKind::Refraction,
         RayKind::Secondary,
         RayKind::Random,
     ];
@@ -36,6 +48,8 @@ impl RayKind {
         match self {
             RayKind::Primary => "primary",
             RayKind::Shadow => "shadow",
+            RayKind::Reflection => "reflection",
+            RayKind::Refraction => "refraction",
             RayKind::Secondary => "secondary",
             RayKind::Random => "random",
         }
@@ -55,7 +69,8 @@ impl std::str::FromStr for RayKind {
             .into_iter()
             .find(|k| k.name() == s)
             .ok_or_else(|| {
-                format!("unknown ray kind '{s}' (valid: primary, shadow, secondary, random)")
+                let valid: Vec<&str> = RayKind::ALL.iter().map(|k| k.name()).collect();
+                format!("unknown ray kind '{s}' (valid: {})", valid.join(", "))
             })
     }
 }
@@ -77,11 +92,15 @@ pub fn generate_rays<A: ClosestHit + ?Sized>(
         RayKind::Random => random(scene, count, &mut rng),
         RayKind::Shadow => {
             let mut out = Vec::with_capacity(count);
-            for (p, n, _) in primary_hits(scene, accel, count) {
+            for h in primary_hits(scene, accel, count) {
                 for light in &scene.lights {
-                    let to_light = light.position - p;
-                    let side = if n.dot(to_light) >= 0.0 { n } else { -n };
-                    let origin = offset_ray_origin(p, side);
+                    let to_light = light.position - h.point;
+                    let side = if h.normal.dot(to_light) >= 0.0 {
+                        h.normal
+                    } else {
+                        -h.normal
+                    };
+                    let origin = offset_ray_origin(h.point, side);
                     // dir spans the whole way to the light, so t = 1 is the light itself,
                     // which the open interval excludes.
                     out.push(Ray::segment(origin, light.position - origin, 0.0, 1.0));
@@ -90,17 +109,45 @@ pub fn generate_rays<A: ClosestHit + ?Sized>(
             out.truncate(count);
             out
         }
+        RayKind::Reflection => primary_hits(scene, accel, count)
+            .into_iter()
+            .map(|h| {
+                Ray::new(
+                    offset_ray_origin(h.point, h.facing),
+                    reflect(h.dir, h.facing),
+                )
+            })
+            .collect(),
+        RayKind::Refraction => primary_hits(scene, accel, count)
+            .into_iter()
+            .map(|h| {
+                let material = &scene.materials[h.material as usize];
+                let ior = if material.transmission > 0.0 {
+                    material.ior
+                } else {
+                    GLASS_IOR
+                };
+                // Entering when the geometric normal faces the ray, as the renderer decides.
+                let eta = if h.entering { 1.0 / ior } else { ior };
+                match refract(h.dir, h.facing, eta) {
+                    Some(t) => Ray::new(offset_ray_origin(h.point, -h.facing), t),
+                    None => Ray::new(
+                        offset_ray_origin(h.point, h.facing),
+                        reflect(h.dir, h.facing),
+                    ),
+                }
+            })
+            .collect(),
         RayKind::Secondary => primary_hits(scene, accel, count)
             .into_iter()
             .enumerate()
-            .map(|(i, (p, n, d))| {
-                let facing = if n.dot(d) < 0.0 { n } else { -n };
+            .map(|(i, h)| {
                 let dir = if i % 2 == 0 {
-                    d - 2.0 * d.dot(facing) * facing
+                    reflect(h.dir, h.facing)
                 } else {
-                    cosine_hemisphere(facing, &mut rng)
+                    cosine_hemisphere(h.facing, &mut rng)
                 };
-                Ray::new(offset_ray_origin(p, facing), dir)
+                Ray::new(offset_ray_origin(h.point, h.facing), dir)
             })
             .collect(),
     }
@@ -122,20 +169,42 @@ fn primary(scene: &Scene, count: usize) -> Vec<Ray> {
         .collect()
 }
 
-/// Point, unit normal and incoming direction of each primary ray that hits something.
-fn primary_hits<A: ClosestHit + ?Sized>(
-    scene: &Scene,
-    accel: &A,
-    count: usize,
-) -> Vec<(Vec3, Vec3, Vec3)> {
+/// The index of refraction of the refraction set's surfaces that do not transmit:
+/// common glass, as in Whitted's (1980) scenes.
+const GLASS_IOR: f32 = 1.5;
+
+/// Where a primary ray meets a surface, as the secondary ray sets need it.
+struct PrimaryHit {
+    point: Vec3,
+    /// Unit geometric normal, as the primitive defines it.
+    normal: Vec3,
+    /// The normal turned against the incoming ray.
+    facing: Vec3,
+    /// Whether the ray arrives from the side the normal points to (enters the solid).
+    entering: bool,
+    /// Unit incoming direction.
+    dir: Vec3,
+    material: u32,
+}
+
+/// Each primary ray's hit, for the primary rays that hit something.
+fn primary_hits<A: ClosestHit + ?Sized>(scene: &Scene, accel: &A, count: usize) -> Vec<PrimaryHit> {
     primary(scene, count)
         .iter()
         .filter_map(|r| {
-            scene
-                .intersect(r, accel.closest(r))
-                .map(|h| (h.point, h.normal, r.dir))
+            let h = scene.intersect(r, accel.closest(r))?;
+            // Camera rays have unit directions already.
+            let dir = r.dir;
+            let entering = h.normal.dot(dir) < 0.0;
+            (h.normal != Vec3::ZERO).then_some(PrimaryHit {
+                point: h.point,
+                normal: h.normal,
+                facing: if entering { h.normal } else { -h.normal },
+                entering,
+                dir,
+                material: h.material,
+            })
         })
-        .filter(|(_, n, _)| *n != Vec3::ZERO)
         .collect()
 }
 

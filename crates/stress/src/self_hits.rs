@@ -3,12 +3,7 @@
 
 use super::*;
 
-/// Snell refraction of unit `d` into the side `n` points away from, `eta = n1 / n2`.
-fn refract(d: Vec3, n: Vec3, eta: f32) -> Option<Vec3> {
-    let cos_i = -d.dot(n);
-    let k = 1.0 - eta * eta * (1.0 - cos_i * cos_i);
-    (k >= 0.0).then(|| d * eta + n * (eta * cos_i - k.sqrt()))
-}
+use raylab_geom::optics::refract;
 
 /// Case 6: reflection, refraction (into spheres) and shadow rays from surface points of
 /// a level-4 icosphere and three spheres, at the origin and moved 1e3 and 1e5 away. A
