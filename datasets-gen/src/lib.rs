@@ -216,6 +216,19 @@ pub fn real_path(name: &str) -> Option<PathBuf> {
         .map(|m| real_dir().join(m.file))
 }
 
+/// Why `name` cannot be resolved on this machine without a download: `Some` for a real
+/// mesh (`real:NAME` of a known mesh) whose file is not fetched, with the error
+/// [`resolve`] would return, which says how to fetch it; `None` for every other name.
+/// Experiments skip such scenes, with a row that says so, rather than fail the run.
+pub fn not_fetched(name: &str) -> Option<ResolveError> {
+    let real = name.strip_prefix("real:")?;
+    let path = real_path(real)?;
+    (!path.is_file()).then(|| ResolveError::RealMissing {
+        name: real.into(),
+        path: path.display().to_string(),
+    })
+}
+
 /// Resolves a scene name to a scene: a built-in, a real mesh or a scene file (relative
 /// paths are taken from the current directory).
 pub fn resolve(name: &str) -> Result<Scene, ResolveError> {
@@ -236,11 +249,8 @@ fn resolve_in(name: &str, base: &Path, depth: usize) -> Result<Scene, ResolveErr
                 .collect::<Vec<_>>()
                 .join(", "),
         })?;
-        if !path.is_file() {
-            return Err(ResolveError::RealMissing {
-                name: real.into(),
-                path: path.display().to_string(),
-            });
+        if let Some(missing) = not_fetched(name) {
+            return Err(missing);
         }
         let mut scene = load(&path, depth)?;
         scene.name = name.into();

@@ -5,6 +5,7 @@
 //! required-zero count, 2 bad input (usage errors from
 //! clap, and every error this binary reports as one `raylab: error: ...` line).
 
+mod analysis;
 mod args;
 mod bench;
 mod check;

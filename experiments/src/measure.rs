@@ -28,6 +28,30 @@ pub enum Query {
     Closest,
     /// `any_hit`.
     Any,
+    /// `for_each_hit` through every hit: the query the SAH's cost model assumes, rays
+    /// that do not stop at the first hit.
+    All,
+}
+
+/// Runs `query` for one ray; whether it hit anything.
+fn run_query<A: Accelerator, S: raylab_accel::Stats>(
+    accel: &A,
+    r: &Ray,
+    query: Query,
+    stats: &mut S,
+) -> bool {
+    match query {
+        Query::Closest => accel.closest_hit(r, stats).is_some(),
+        Query::Any => accel.any_hit(r, stats),
+        Query::All => {
+            let mut hits = 0usize;
+            let _ = accel.for_each_hit(r, stats, |_| {
+                hits += 1;
+                std::ops::ControlFlow::Continue(())
+            });
+            hits > 0
+        }
+    }
 }
 
 /// Traces every ray once with `threads` workers; returns the number of hits so the work
@@ -38,10 +62,7 @@ pub fn trace<A: Accelerator>(
     query: Query,
     pool: &rayon::ThreadPool,
 ) -> usize {
-    let one = |r: &Ray| match query {
-        Query::Closest => accel.closest_hit(r, &mut NoStats).is_some(),
-        Query::Any => accel.any_hit(r, &mut NoStats),
-    };
+    let one = |r: &Ray| run_query(accel, r, query, &mut NoStats);
     if pool.current_num_threads() == 1 {
         rays.iter().filter(|r| one(r)).count()
     } else {
@@ -92,14 +113,7 @@ pub fn count<A: Accelerator>(
     let chunk = |rays: &[Ray]| {
         let mut c = Counters::default();
         for r in rays {
-            match query {
-                Query::Closest => {
-                    accel.closest_hit(r, &mut c);
-                }
-                Query::Any => {
-                    accel.any_hit(r, &mut c);
-                }
-            }
+            run_query(accel, r, query, &mut c);
         }
         c
     };

@@ -82,6 +82,20 @@ pub struct Record {
     /// Upper end of that interval.
     #[serde(default)]
     pub rel_ci_hi: Option<f64>,
+    /// The row's place in its cell (scene × ray kind × threads) by median time per ray:
+    /// 1 for the fastest structure.
+    #[serde(default)]
+    pub rank: Option<u64>,
+    /// Median over the interleaved rounds of this row's time per ray divided by that of
+    /// the structure ranked next after it in the same cell (below 1: ahead of it).
+    #[serde(default)]
+    pub rel_next_median: Option<f64>,
+    /// Lower end of the 95% interval of `rel_next_median`.
+    #[serde(default)]
+    pub rel_next_ci_lo: Option<f64>,
+    /// Upper end of that interval.
+    #[serde(default)]
+    pub rel_next_ci_hi: Option<f64>,
     /// Millions of rays per second at the median.
     pub mrays_per_s: Option<f64>,
     /// Node fetches per ray, from a separate counted pass: a k-d or octree node, one
@@ -103,6 +117,11 @@ pub struct Record {
     pub sah_cost: Option<f64>,
     /// Measured cost per ray under the same constants.
     pub measured_cost: Option<f64>,
+    /// Measured cost per ray of the same rays asked for every hit (`for_each_hit`), as
+    /// the SAH's model assumes: rays that do not stop at the first hit
+    /// (`sah-vs-measured` only).
+    #[serde(default)]
+    pub measured_cost_all: Option<f64>,
     /// Name of the error measure in `error` (`rmse`, `psnr_db`, `leak_rate`, ...).
     pub error_metric: String,
     /// The value of `error_metric`.
@@ -125,6 +144,14 @@ pub struct Record {
     /// baseline only.
     #[serde(default)]
     pub isa: String,
+    /// Whether the structure's build runs in parallel on the row's threads (empty where
+    /// no structure was built).
+    #[serde(default)]
+    pub parallel_build: Option<bool>,
+    /// Why this scene was not measured (a real mesh not fetched, and how to fetch it);
+    /// empty for every measured row.
+    #[serde(default)]
+    pub skipped: String,
 }
 
 /// `bytes` per primitive of a scene of `prims` (none for an empty scene).
@@ -238,12 +265,16 @@ impl Record {
             &mut r.rel_median,
             &mut r.rel_ci_lo,
             &mut r.rel_ci_hi,
+            &mut r.rel_next_median,
+            &mut r.rel_next_ci_lo,
+            &mut r.rel_next_ci_hi,
             &mut r.mrays_per_s,
             &mut r.nodes_per_ray,
             &mut r.boxes_per_ray,
             &mut r.prims_per_ray,
             &mut r.sah_cost,
             &mut r.measured_cost,
+            &mut r.measured_cost_all,
             &mut r.error,
         ] {
             *x = x.map(significant);

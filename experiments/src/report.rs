@@ -1,5 +1,6 @@
 //! `REPORT.md`: the tables and plots of a run, each with a one-line caption.
 
+use crate::analysis;
 use crate::provenance::Provenance;
 use crate::record::Record;
 use crate::spec::{Experiment, Kind};
@@ -24,7 +25,7 @@ fn caption(kind: Kind) -> &'static str {
             "How build time, trace time per ray, work per ray and memory grow with the number of primitives."
         }
         Kind::Scenes => {
-            "Throughput of every structure on every scene and ray kind (median of the repeats)."
+            "Every structure on every scene and ray kind: the winner of each cell, when a build pays off, and every row's throughput."
         }
         Kind::Params => {
             "Each point is one parameter setting: build time against trace time; the front marks settings nothing beats on both."
@@ -37,6 +38,9 @@ fn caption(kind: Kind) -> &'static str {
         }
         Kind::RenderError => {
             "Render time against image error (RMSE and PSNR of 8-bit sRGB against a depth-16, uncut reference) over max depth and strength cut-off."
+        }
+        Kind::Threads => {
+            "Build and trace speed-up over one thread, and efficiency (speed-up ÷ threads), per structure; serial builds are marked."
         }
         Kind::Ablation => {
             "Render time and rays traced with every skip rule on, each one off alone, and all off; every image was asserted bit-identical to the one with all on."
@@ -164,43 +168,6 @@ fn rows_table(rows: &[Record]) -> String {
     out
 }
 
-/// Pearson's r of two equally long samples; `None` with fewer than 3 or no spread.
-fn pearson(xs: &[f64], ys: &[f64]) -> Option<f64> {
-    let n = xs.len();
-    if n < 3 || n != ys.len() {
-        return None;
-    }
-    let mean = |v: &[f64]| v.iter().sum::<f64>() / n as f64;
-    let (mx, my) = (mean(xs), mean(ys));
-    let cov: f64 = xs.iter().zip(ys).map(|(x, y)| (x - mx) * (y - my)).sum();
-    let vx: f64 = xs.iter().map(|x| (x - mx).powi(2)).sum();
-    let vy: f64 = ys.iter().map(|y| (y - my).powi(2)).sum();
-    (vx > 0.0 && vy > 0.0).then(|| cov / (vx * vy).sqrt())
-}
-
-/// The correlation of predicted and measured cost, per ray kind.
-fn correlation_line(rows: &[Record]) -> String {
-    let mut by_kind: BTreeMap<&str, (Vec<f64>, Vec<f64>)> = BTreeMap::new();
-    for r in rows {
-        if let (Some(p), Some(m)) = (r.sah_cost, r.measured_cost) {
-            let e = by_kind.entry(r.ray_kind.as_str()).or_default();
-            e.0.push(p);
-            e.1.push(m);
-        }
-    }
-    let parts: Vec<String> = by_kind
-        .iter()
-        .map(|(kind, (p, m))| match pearson(p, m) {
-            Some(r) => format!("{kind} rays r = {r:.2} over {} trees", p.len()),
-            None => format!("{kind} rays: too few trees for a correlation"),
-        })
-        .collect();
-    format!(
-        "Pearson correlation of predicted and measured cost: {}.",
-        parts.join("; ")
-    )
-}
-
 /// The summary tables of the `scenes` experiment (throughput, and time per ray relative
 /// to the reference with its interval), as the report and `raylab run`'s standard output
 /// show them; `None` when the suite has no `scenes` experiment.
@@ -282,8 +249,39 @@ pub fn render(
             s.experiment.stem(),
             caption(s.experiment.kind)
         );
-        if s.experiment.kind == Kind::SahVsMeasured {
-            let _ = writeln!(out, "{}\n", correlation_line(&s.rows));
+        let _ = write!(out, "{}", analysis::skipped_lines(&s.rows));
+        match s.experiment.kind {
+            Kind::SahVsMeasured => {
+                let _ = writeln!(
+                    out,
+                    "Correlation of the predicted SAH cost with what was measured, per scene and ray kind over the structures of the experiment (Pearson's r, Spearman's ρ), under the scoring constants C_t = C_i = 1 (a box or plane test and a primitive test cost the same):\n\n{}",
+                    analysis::sah_table(&s.rows)
+                );
+            }
+            Kind::Scenes => {
+                let _ = writeln!(
+                    out,
+                    "**Winners.** The fastest structure of every cell, by median time per ray, with its paired time ratio to the runner-up (below 1: faster; a tie when the interval reaches 1) and both structures' work per ray:\n\n{}",
+                    analysis::winners_table(&s.rows)
+                );
+                let _ = writeln!(
+                    out,
+                    "**When a build pays off.** Total time = build + N × time per ray, from the medians (intervals from the ends of both intervals); which structure finishes N rays soonest as N grows, and the ray count after which each build beats tracing with naive:\n\n{}",
+                    analysis::payoff_table(&s.rows)
+                );
+                for ((scene, threads), kind, costs) in analysis::payoff_cells(&s.rows) {
+                    let _ = writeln!(
+                        out,
+                        "<details><summary>Crossovers on {} ({kind} rays, {threads} thread(s)): after how many rays the row's structure is done sooner than the column's</summary>\n\n{}\n</details>\n",
+                        short_scene(&scene),
+                        analysis::crossover_matrix(&costs)
+                    );
+                }
+            }
+            Kind::Threads => {
+                let _ = writeln!(out, "{}", analysis::threads_table(&s.rows));
+            }
+            _ => {}
         }
         for (stem, _) in &s.plots {
             let _ = writeln!(out, "![{stem}]({stem}.png)\n");
@@ -300,16 +298,6 @@ pub fn render(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn pearson_of_a_line_is_one_and_of_noise_is_small() {
-        assert!(
-            (pearson(&[1.0, 2.0, 3.0, 4.0], &[2.0, 4.0, 6.0, 8.0]).unwrap() - 1.0).abs() < 1e-12
-        );
-        assert!((pearson(&[1.0, 2.0, 3.0], &[3.0, 2.0, 1.0]).unwrap() + 1.0).abs() < 1e-12);
-        assert_eq!(pearson(&[1.0, 1.0, 1.0], &[1.0, 2.0, 3.0]), None);
-        assert_eq!(pearson(&[1.0, 2.0], &[1.0, 2.0]), None);
-    }
 
     #[test]
     fn summary_pivots_structures_into_columns() {

@@ -114,11 +114,22 @@ pub fn run(args: &RunArgs) -> Result<PathBuf> {
     let mut sections = Vec::new();
     for (e, exp) in experiments.iter().enumerate() {
         let csv_path = dir.join(format!("{}.csv", exp.stem()));
-        let rows = if sweep::times_structures(exp.kind) {
+        let mut rows = if sweep::times_structures(exp.kind) {
             cells.rows(e, exp)
         } else {
             measure_other(exp, &scenes, ctx.seed)?
         };
+        rows.extend(
+            exp.skipped_scenes(ctx.seed)
+                .into_iter()
+                .map(|(scene, why)| Record {
+                    experiment: exp.kind.name().into(),
+                    scene,
+                    seed: ctx.seed,
+                    skipped: why,
+                    ..Record::default()
+                }),
+        );
         let rows: Vec<Record> = rows
             .into_iter()
             .map(|mut r| {
@@ -226,6 +237,13 @@ fn check_scenes(experiments: &[Experiment], seed: u64) -> Result<HashMap<String,
     // Only once every scene is known good: bad input prints one line, the error.
     for name in &order {
         crate::print_traced_scene_notes(&scenes[name]);
+    }
+    let skipped: std::collections::BTreeMap<String, String> = experiments
+        .iter()
+        .flat_map(|e| e.skipped_scenes(seed))
+        .collect();
+    for (name, why) in &skipped {
+        crate::progress::note(name, &format!("skipped: {why}"));
     }
     Ok(scenes)
 }

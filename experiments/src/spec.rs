@@ -43,6 +43,8 @@ pub enum Kind {
     RenderError,
     /// Render time with and without the renderer's skip rules.
     Ablation,
+    /// Build and trace time against the number of threads: speed-up and efficiency.
+    Threads,
 }
 
 impl Kind {
@@ -56,6 +58,7 @@ impl Kind {
             Kind::TimeVsError => "time-vs-error",
             Kind::RenderError => "render-error",
             Kind::Ablation => "ablation",
+            Kind::Threads => "threads",
         }
     }
 }
@@ -101,8 +104,10 @@ pub struct Experiment {
     /// is timed on a prefix of the rays (the `sample` column).
     #[serde(default = "default_naive_tests")]
     pub naive_tests: u64,
-    /// Thread counts, for the builds as well as the tracing.
-    #[serde(default = "one_thread")]
+    /// Thread counts, for the builds as well as the tracing. When omitted (or empty): 1,
+    /// and for a `threads` experiment every count from 1 to the cores this process may
+    /// use, so that the same spec scales further on a bigger machine.
+    #[serde(default)]
     pub threads: Vec<usize>,
 }
 
@@ -133,8 +138,15 @@ fn default_rel_to() -> String {
 fn default_naive_tests() -> u64 {
     crate::measure::NAIVE_TIMED_TESTS
 }
-fn one_thread() -> Vec<usize> {
-    vec![1]
+/// The thread counts of an experiment that gives none.
+fn default_threads(kind: Kind) -> Vec<usize> {
+    match kind {
+        Kind::Threads => {
+            let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+            (1..=cores).collect()
+        }
+        _ => vec![1],
+    }
 }
 
 impl Experiment {
@@ -154,8 +166,27 @@ impl Experiment {
         Ok(out)
     }
 
-    /// The scene names to run, with `{n}` and `{seed}` substituted.
+    /// The scene names to run, with `{n}` and `{seed}` substituted: every scene but the
+    /// real meshes not fetched on this machine ([`Experiment::skipped_scenes`]).
     pub fn scene_names(&self, seed: u64) -> Vec<String> {
+        let mut names = self.all_scene_names(seed);
+        names.retain(|n| raylab_datasets::not_fetched(n).is_none());
+        names
+    }
+
+    /// The scenes this machine cannot run without a download, each with the reason,
+    /// which says how to fetch it.
+    pub fn skipped_scenes(&self, seed: u64) -> Vec<(String, String)> {
+        self.all_scene_names(seed)
+            .into_iter()
+            .filter_map(|n| {
+                let why = raylab_datasets::not_fetched(&n)?;
+                Some((n, why.to_string()))
+            })
+            .collect()
+    }
+
+    fn all_scene_names(&self, seed: u64) -> Vec<String> {
         let with_seed = |s: &str| s.replace("{seed}", &seed.to_string());
         if self.kind == Kind::Scaling {
             self.sizes
@@ -172,7 +203,8 @@ impl Experiment {
     }
 
     /// The same experiment shrunk for `--quick`: a tenth of the rays (at least 500), at
-    /// most 3 repeats, sizes up to 100k, renders at half size, the first thread count only.
+    /// most 3 repeats, sizes up to 100k, renders at half size, the first thread count only (a `threads`
+    /// experiment keeps its first and last).
     pub fn quick(&self) -> Self {
         let mut q = self.clone();
         q.image_size = self.image_size.map(|s| (s / 2).max(1));
@@ -181,7 +213,12 @@ impl Experiment {
         q.cell_seconds = self.cell_seconds.min(1.5);
         q.naive_tests = self.naive_tests / 10;
         q.sizes.retain(|&n| n <= 100_000);
-        q.threads.truncate(1);
+        // A thread-scaling experiment keeps its ends, so that it still scales.
+        if self.kind == Kind::Threads && self.threads.len() > 1 {
+            q.threads = vec![self.threads[0], self.threads[self.threads.len() - 1]];
+        } else {
+            q.threads.truncate(1);
+        }
         q
     }
 }
@@ -196,6 +233,12 @@ impl Spec {
             });
             anyhow::anyhow!("{origin}:{line}: invalid spec: {}", e.message())
         })?;
+        let mut spec = spec;
+        for e in &mut spec.experiments {
+            if e.threads.is_empty() {
+                e.threads = default_threads(e.kind);
+            }
+        }
         spec.check()
             .with_context(|| format!("{origin}: invalid spec"))?;
         Ok(spec)

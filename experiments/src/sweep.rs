@@ -41,6 +41,8 @@ struct CellKey {
     repeats: usize,
     structures: Vec<String>,
     rel_to: String,
+    /// `sah-vs-measured` also counts all-hits queries, which the others do not.
+    all_hits: bool,
 }
 
 /// One experiment's structures on one scene and thread count, over the ray kinds it
@@ -112,6 +114,7 @@ impl<'e> Cells<'e> {
                             repeats: exp.repeats,
                             structures: labels.clone(),
                             rel_to: exp.rel_to.clone(),
+                            all_hits: exp.kind == Kind::SahVsMeasured,
                         };
                         let source = *owner.entry(key).or_insert_with(|| {
                             unit.kinds.push(kind);
@@ -422,9 +425,17 @@ impl Unit<'_> {
                 bytes_per_prim: crate::record::per_prim(b.info.bytes, scene.prims.len() as u64),
                 sah_cost: b.info.sah_cost,
                 isa: crate::record::isa_column(b.info.isa),
+                parallel_build: Some(b.info.parallel_build),
                 // Only where both terms were counted: a missing count is not a zero.
                 measured_cost: (boxes.is_some() && prims.is_some())
                     .then(|| SahConstants::SCORING.measured_cost(&counters, rays.len() as u64)),
+                measured_cost_all: (exp.kind == Kind::SahVsMeasured
+                    && boxes.is_some()
+                    && prims.is_some())
+                .then(|| {
+                    let all = measure::count(&b.accel, rays, measure::Query::All, pool);
+                    SahConstants::SCORING.measured_cost(&all, rays.len() as u64)
+                }),
                 mismatches: Some(measure::mismatches(
                     reference,
                     &b.accel,
@@ -439,7 +450,36 @@ impl Unit<'_> {
             row.set_rel(&rel, ratio);
             cell.push(row);
         }
+        let per: Vec<f64> = timed.iter().map(|r| r.len() as f64).collect();
+        rank(&mut cell, passes, &per);
         Ok(cell)
+    }
+}
+
+/// Ranks a cell's rows by median time per ray (`per[i]`: the rays row i's passes
+/// traced), the fastest first, and gives each row its paired ratio to the row ranked
+/// next: the winners table's "ahead of the runner-up by".
+fn rank(cell: &mut [Record], passes: &[Vec<Vec<Pass>>], per: &[f64]) {
+    let per_ray: Vec<Option<f64>> = passes
+        .iter()
+        .zip(per)
+        .map(|(p, &n)| timing::wall(p).map(|w| w.median / n.max(1.0)))
+        .collect();
+    let mut order: Vec<(usize, f64)> = per_ray
+        .iter()
+        .enumerate()
+        .filter_map(|(i, t)| Some((i, (*t)?)))
+        .collect();
+    order.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+    for (k, &(i, _)) in order.iter().enumerate() {
+        cell[i].rank = Some(k as u64 + 1);
+        if let Some(&(next, _)) = order.get(k + 1)
+            && let Some(r) = timing::paired(&passes[i], per[i], &passes[next], per[next])
+        {
+            cell[i].rel_next_median = Some(r.median);
+            cell[i].rel_next_ci_lo = Some(r.lo);
+            cell[i].rel_next_ci_hi = Some(r.hi);
+        }
     }
 }
 

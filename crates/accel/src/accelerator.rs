@@ -70,4 +70,8 @@ pub struct BuildInfo {
     /// The instruction set the queries run with, for a structure that chooses one at run
     /// time ([`crate::simd`]); `None` for code compiled for the target's baseline only.
     pub isa: Option<crate::simd::Isa>,
+    /// Whether the build splits its work over the rayon pool it runs in, so that more
+    /// threads can make it faster; false for serial builds, which thread-scaling
+    /// results show as such.
+    pub parallel_build: bool,
 }

@@ -82,6 +82,7 @@ impl Accelerator for Naive<'_> {
             build_time: Duration::ZERO,
             sah_cost: None,
             isa: None,
+            parallel_build: false,
         }
     }
 }

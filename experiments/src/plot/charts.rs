@@ -92,7 +92,12 @@ pub fn charts_for(records: &[Record]) -> Vec<(String, Chart)> {
                 ));
             }
         }
-        "scenes" | "bench" => {
+        "scenes" => {
+            out.extend(matrices(records));
+            out.extend(payoffs(records));
+        }
+        "threads" => out.extend(thread_charts(records)),
+        "bench" => {
             // One chart per scene: throughputs differ by orders of magnitude between
             // scenes, so a shared axis would flatten the large ones.
             let name_of = short_labels(records);
@@ -301,6 +306,143 @@ pub fn charts_for(records: &[Record]) -> Vec<(String, Chart)> {
             }
         }
         _ => {}
+    }
+    out
+}
+
+/// Per ray kind (and thread count, where there are several), the scenes × structures
+/// matrix of time per ray relative to the fastest structure of each scene.
+fn matrices(records: &[Record]) -> Vec<(String, Chart)> {
+    let measured: Vec<Record> = records
+        .iter()
+        .filter(|r| r.skipped.is_empty())
+        .cloned()
+        .collect();
+    let name_of = short_labels(&measured);
+    let cols: Vec<String> = unique(measured.iter().map(&name_of));
+    let several_threads = unique(measured.iter().map(|r| r.threads.to_string())).len() > 1;
+    let mut out = Vec::new();
+    for ((kind, threads), rows) in group(&measured, |r| (r.ray_kind.clone(), r.threads)) {
+        let scenes = group(&rows, |r| r.scene.clone());
+        let mut values = Vec::new();
+        for rs in scenes.values() {
+            let per_ray = |a: &String| {
+                rs.iter()
+                    .find(|r| &name_of(r) == a)
+                    .and_then(|r| crate::analysis::per_ray_ms(r))
+                    .map(|t| t.0)
+            };
+            let times: Vec<Option<f64>> = cols.iter().map(per_ray).collect();
+            let best = times
+                .iter()
+                .flatten()
+                .copied()
+                .fold(f64::INFINITY, f64::min);
+            values.push(times.into_iter().map(|t| t.map(|t| t / best)).collect());
+        }
+        let suffix = if several_threads {
+            format!("-{threads}t")
+        } else {
+            String::new()
+        };
+        out.push((
+            format!("scenes-matrix-{kind}{suffix}"),
+            Chart::Matrix {
+                title: format!(
+                    "Time per ray relative to the fastest structure of each scene ({kind} rays, {threads} thread(s))"
+                ),
+                rows: scenes.keys().map(|s| short_scene(s)).collect(),
+                cols: cols.clone(),
+                values,
+                worst: 100.0,
+            },
+        ));
+    }
+    out
+}
+
+/// Per scene, total time (build + N rays) against N on log–log axes, one line per
+/// structure, for the cells the payoff table analyses.
+fn payoffs(records: &[Record]) -> Vec<(String, Chart)> {
+    let ns: Vec<f64> = (0..=28)
+        .map(|k| 10f64.powf(2.0 + k as f64 * 0.25))
+        .collect();
+    crate::analysis::payoff_cells(records)
+        .into_iter()
+        .map(|((scene, threads), kind, costs)| {
+            let series = costs
+                .iter()
+                .map(|c| {
+                    (
+                        c.name.clone(),
+                        ns.iter().map(|&n| (n, c.total(n))).collect(),
+                    )
+                })
+                .collect();
+            (
+                format!(
+                    "scenes-payoff-{}-{threads}t",
+                    file_safe(&short_scene(&scene))
+                ),
+                Chart::LogLog {
+                    title: format!(
+                        "Build + N × time per ray on {} ({kind} rays, {threads} thread(s))",
+                        short_scene(&scene)
+                    ),
+                    x: "rays traced (N)".into(),
+                    y: "total time (ms)".into(),
+                    series,
+                    whiskers: Vec::new(),
+                },
+            )
+        })
+        .collect()
+}
+
+/// Per scene, build and trace speed-up over one thread against the thread count, one
+/// line per structure (and ray kind, for the trace).
+fn thread_charts(records: &[Record]) -> Vec<(String, Chart)> {
+    let scalings = crate::analysis::scalings(records);
+    let mut out = Vec::new();
+    let scenes = unique(scalings.iter().map(|s| s.scene.clone()));
+    for scene in scenes {
+        let of = |f: &dyn Fn(&crate::analysis::Scaling) -> Option<f64>, by_kind: bool| {
+            let mut series: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
+            for s in scalings.iter().filter(|s| s.scene == scene) {
+                let Some(v) = f(s) else { continue };
+                let serial = if s.parallel_build == Some(false) && !by_kind {
+                    " (serial)"
+                } else {
+                    ""
+                };
+                let name = if by_kind {
+                    format!("{} {}", s.structure, s.kind)
+                } else {
+                    format!("{}{serial}", s.structure)
+                };
+                let points = series.entry(name).or_default();
+                if !points.iter().any(|p| p.0 == f64::from(s.threads)) {
+                    points.push((f64::from(s.threads), v));
+                }
+            }
+            series.into_iter().collect::<Vec<_>>()
+        };
+        let short = short_scene(&scene);
+        for (what, series) in [
+            ("build", of(&|s| s.build, false)),
+            ("trace", of(&|s| s.trace, true)),
+        ] {
+            out.push((
+                format!("threads-{what}-{}", file_safe(&short)),
+                Chart::LogLog {
+                    title: format!("{what} speed-up over one thread on {short}"),
+                    x: "threads".into(),
+                    y: "speed-up".into(),
+                    series,
+                    whiskers: Vec::new(),
+                },
+            ));
+        }
     }
     out
 }

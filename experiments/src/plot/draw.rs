@@ -6,11 +6,15 @@ use crate::output::AtomicFile;
 use anyhow::{Result, anyhow};
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::{Path, PathBuf};
 use std::sync::Once;
 
-/// Width and height of every chart, in pixels.
+/// Width and height of every chart but a matrix, in pixels.
 const SIZE: (u32, u32) = (960, 600);
+
+/// Width and height of a matrix, whose cells carry their values as text.
+const MATRIX_SIZE: (u32, u32) = (1280, 800);
 
 /// DejaVu Sans (Bitstream Vera licence, see assets/DejaVuSans-LICENSE.txt).
 static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
@@ -82,6 +86,30 @@ pub enum Chart {
         /// Per series, the interval of each bar, `(lo, hi)` (empty where there are none).
         whiskers: Vec<Vec<Option<(f64, f64)>>>,
     },
+    /// A table of coloured cells: one row per `rows` entry, one column per `cols` entry,
+    /// each value at least 1 (a ratio to the best of its row), coloured on a log scale
+    /// from 1 (bright) to `worst` (dark), and printed in its cell.
+    Matrix {
+        /// Title.
+        title: String,
+        /// Row labels, top to bottom.
+        rows: Vec<String>,
+        /// Column labels, left to right.
+        cols: Vec<String>,
+        /// `values[row][col]`; missing cells are left white.
+        values: Vec<Vec<Option<f64>>>,
+        /// The ratio the darkest colour stands for; larger ones get it too.
+        worst: f64,
+    },
+}
+
+impl Chart {
+    fn size(&self) -> (u32, u32) {
+        match self {
+            Chart::Matrix { .. } => MATRIX_SIZE,
+            _ => SIZE,
+        }
+    }
 }
 
 /// Draws `chart` to `<dir>/<stem>.png` and `.svg`, atomically; returns both paths.
@@ -92,21 +120,22 @@ pub fn draw(chart: &Chart, dir: &Path, stem: &str) -> Result<Vec<PathBuf>> {
     let png_file = AtomicFile::create(&png_path)?;
     let svg_file = AtomicFile::create(&svg_path)?;
 
-    let mut pixels = vec![0u8; (SIZE.0 * SIZE.1 * 3) as usize];
+    let size = chart.size();
+    let mut pixels = vec![0u8; (size.0 * size.1 * 3) as usize];
     {
-        let root = BitMapBackend::with_buffer(&mut pixels, SIZE).into_drawing_area();
+        let root = BitMapBackend::with_buffer(&mut pixels, size).into_drawing_area();
         render(chart, &root)?;
         root.present().map_err(plot_err)?;
     }
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
+        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
         render(chart, &root)?;
         root.present().map_err(plot_err)?;
     }
     let mut png = Vec::new();
     image::codecs::png::PngEncoder::new(&mut png)
-        .write_image_rgb(&pixels, SIZE)
+        .write_image_rgb(&pixels, size)
         .map_err(|e| anyhow!("cannot encode '{}': {e}", png_path.display()))?;
     png_file.commit(&png)?;
     svg_file.commit(svg.as_bytes())?;
@@ -379,6 +408,72 @@ fn render<DB: DrawingBackend>(chart: &Chart, root: &DrawingArea<DB, Shift>) -> R
                 ch.draw_series(bars).map_err(plot_err)?;
             }
             legend(&mut ch, SeriesLabelPosition::UpperRight)?;
+        }
+        Chart::Matrix {
+            title,
+            rows,
+            cols,
+            values,
+            worst,
+        } => {
+            let (nr, nc) = (rows.len().max(1), cols.len().max(1));
+            let (row_labels, col_labels) = (rows.clone(), cols.clone());
+            let mut ch = ChartBuilder::on(root)
+                .caption(title, ("sans-serif", 24))
+                .margin(16)
+                .x_label_area_size(40)
+                .y_label_area_size(190)
+                .build_cartesian_2d(0.0..nc as f64, 0.0..nr as f64)
+                .map_err(plot_err)?;
+            // Labels at the cells' centres; row 0 at the top.
+            let centre = |v: f64, n: usize| {
+                let i = v.floor() as usize;
+                ((v - i as f64 - 0.5).abs() < 0.26 && i < n).then_some(i)
+            };
+            ch.configure_mesh()
+                .disable_mesh()
+                .x_labels(2 * nc + 1)
+                .y_labels(2 * nr + 1)
+                .x_label_formatter(&move |v: &f64| {
+                    centre(*v, nc)
+                        .and_then(|i| col_labels.get(i).cloned())
+                        .unwrap_or_default()
+                })
+                .y_label_formatter(&move |v: &f64| {
+                    centre(*v, nr)
+                        .and_then(|i| row_labels.get(nr - 1 - i).cloned())
+                        .unwrap_or_default()
+                })
+                .label_style(("sans-serif", 13))
+                .draw()
+                .map_err(plot_err)?;
+            let span = worst.max(1.0 + 1e-9).ln();
+            for (ri, row) in values.iter().enumerate() {
+                let y = (nr - 1 - ri) as f64;
+                for (ci, v) in row.iter().enumerate() {
+                    let Some(v) = *v else { continue };
+                    let t = (v.max(1.0).ln() / span).min(1.0);
+                    let [r, g, b] = raylab_render::colour_scale(1.0 - t as f32).0;
+                    let x = ci as f64;
+                    ch.draw_series(std::iter::once(Rectangle::new(
+                        [(x, y), (x + 1.0, y + 1.0)],
+                        RGBColor(r, g, b).filled(),
+                    )))
+                    .map_err(plot_err)?;
+                    // Dark text on the bright end of viridis, light on the dark end.
+                    let ink = if t < 0.6 { BLACK } else { WHITE };
+                    let text = if v < 10.0 {
+                        format!("{v:.2}")
+                    } else {
+                        format!("{v:.0}")
+                    };
+                    let style = TextStyle::from(("sans-serif", 14).into_font())
+                        .color(&ink)
+                        .pos(Pos::new(HPos::Center, VPos::Center));
+                    ch.draw_series(std::iter::once(Text::new(text, (x + 0.5, y + 0.5), style)))
+                        .map_err(plot_err)?;
+                }
+            }
         }
     }
     Ok(())

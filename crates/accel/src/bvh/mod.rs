@@ -595,6 +595,8 @@ impl Accelerator for Bvh<'_> {
             build_time: Duration::ZERO,
             sah_cost: self.sah_cost(),
             isa: Some(self.isa()),
+            // Every builder but the full sweep recurses with rayon::join (build.rs).
+            parallel_build: self.config.builder != BvhBuilder::Sweep,
         }
     }
 }

@@ -202,6 +202,7 @@ impl Accelerator for Grid<'_> {
             build_time: Duration::ZERO,
             sah_cost: None,
             isa: None,
+            parallel_build: false,
         }
     }
 }

@@ -181,6 +181,7 @@ impl<'p> KdTree<'p> {
                 build_time: Duration::ZERO,
                 sah_cost: Some(sah_cost),
                 isa: None,
+                parallel_build: true,
             },
         }
     }

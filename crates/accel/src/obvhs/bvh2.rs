@@ -204,6 +204,7 @@ impl Accelerator for ObvhsBvh2<'_> {
             build_time: Duration::ZERO,
             sah_cost: Some(sah),
             isa: None,
+            parallel_build: false,
         }
     }
 

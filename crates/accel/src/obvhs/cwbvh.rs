@@ -263,6 +263,7 @@ impl Accelerator for ObvhsCwbvh<'_> {
             build_time: Duration::ZERO,
             sah_cost: Some(sah),
             isa: None,
+            parallel_build: false,
         }
     }
 }

@@ -150,6 +150,7 @@ impl Accelerator for Octree<'_> {
             build_time: Duration::ZERO,
             sah_cost: Some(self.sah_cost),
             isa: None,
+            parallel_build: false,
         }
     }
 }
