@@ -116,6 +116,7 @@ struct RunInfo {
     command: Vec<String>,
     cpu: String,
     cores: usize,
+    host: String,
     rustc: String,
     profile: &'static str,
     /// The widest instruction set this CPU offers (each row's `isa` says which it used).
@@ -252,13 +253,10 @@ pub fn run(args: &BenchArgs) -> Result<u64> {
             command: std::env::args().collect(),
             cpu: crate::provenance::cpu_model(),
             cores: std::thread::available_parallelism().map_or(0, |n| n.get()),
+            host: crate::provenance::host_name(),
             // The compiler that built this binary, not whatever rustc is on PATH now.
             rustc: env!("RAYLAB_RUSTC_VERSION").to_owned(),
-            profile: if cfg!(debug_assertions) {
-                "debug"
-            } else {
-                "release"
-            },
+            profile: crate::provenance::build_profile(),
             isa: raylab_accel::Isa::widest().name(),
             commit,
             scene: scene.name.clone(),
@@ -389,6 +387,7 @@ fn kind_name(args: &BenchArgs) -> String {
 /// The rows in the one results schema ([`Record`]), so `raylab plot` draws them too.
 fn records(rows: &[Row], scene: &Scene, kind: &str, args: &BenchArgs, commit: &str) -> Vec<Record> {
     let machine = crate::provenance::cpu_model();
+    let host = crate::provenance::host_name();
     rows.iter()
         .map(|r| {
             let mut row = Record {
@@ -418,6 +417,7 @@ fn records(rows: &[Row], scene: &Scene, kind: &str, args: &BenchArgs, commit: &s
                 seed: args.seed,
                 commit: commit.to_owned(),
                 machine: machine.clone(),
+                host: host.clone(),
                 ..Record::default()
             };
             row.set_build(&r.builds);

@@ -3,9 +3,11 @@
 //! fixed-epsilon against the error-bounded offset (time against self-intersection rate),
 //! each at the origin and moved far from it, where f32 precision runs out.
 
+use crate::cost;
 use crate::measure::{self, Query};
 use crate::record::Record;
 use crate::spec::Experiment;
+use crate::timing::Schedule;
 use anyhow::Result;
 use raylab_accel::verify::{RefOutcome, check_reference};
 use raylab_accel::{AccelConfig, Accelerator, AnyAccel, Built, NoStats, PrimitiveSet};
@@ -13,6 +15,7 @@ use raylab_geom::Vec3;
 use raylab_geom::offset::DEFAULT_FIXED_EPSILON;
 use raylab_geom::{Ray, Sphere, Triangle, TriangleKernel, offset_fixed, offset_ray_origin};
 use raylab_scene::{RayKind, Scene, generate_rays};
+use std::time::Duration;
 
 /// Distances the scene is moved from the origin.
 const SHIFTS: [f32; 3] = [0.0, 1e3, 1e5];
@@ -33,6 +36,29 @@ fn shifted(prims: &PrimitiveSet, shift: f32) -> PrimitiveSet {
         .map(|s| Sphere::new(s.center + d, s.radius))
         .collect();
     PrimitiveSet::new(tris, spheres).expect("moving finite primitives keeps them finite")
+}
+
+/// The estimated cost (`crate::cost`) of [`measure`] on a scene of `prims` primitives:
+/// at every shift naive finds the primary hits, and every structure is built and timed
+/// once for each kernel and each offset, its answers checked against the f64 reference
+/// for each kernel.
+pub fn cost(exp: &Experiment, prims: usize, threads: usize) -> Result<u128> {
+    let sample = measure::naive_sample(prims, exp.rays, measure::NAIVE_TEST_BUDGET);
+    let schedule = Schedule::alone(exp.repeats, Duration::from_secs_f64(exp.cell_seconds));
+    let shifts = SHIFTS.len() as u128;
+    let (kernels, offsets) = (2, 2);
+    let per_shift: u128 = exp
+        .configs()?
+        .iter()
+        .map(|c| {
+            let rays = if c.is_naive() { sample } else { exp.rays };
+            let one = cost::build(c, prims)
+                + cost::timed(&schedule, cost::trace(c, prims, rays, threads));
+            (kernels + offsets) * one + kernels * cost::naive_tests(sample as u128 * prims as u128)
+        })
+        .sum();
+    let hits = cost::naive_tests(exp.rays as u128 * prims as u128);
+    Ok(shifts * (per_shift + hits))
 }
 
 /// Rows for every structure × kernel × shift, and every structure × offset × shift.

@@ -8,8 +8,10 @@
 mod args;
 mod bench;
 mod check;
+mod cost;
 mod kernels;
 mod measure;
+mod merge;
 // `gen` is a reserved keyword in edition 2024; the file keeps the subcommand's name.
 #[path = "gen.rs"]
 mod generate;
@@ -24,6 +26,7 @@ mod renders;
 mod report;
 mod run;
 mod scenes;
+mod shard;
 mod spec;
 mod stress;
 mod sweep;
@@ -68,8 +71,11 @@ enum Command {
     Scenes,
     /// Write a built-in scene as OBJ + MTL.
     Gen(generate::GenArgs),
-    /// Run a suite of experiments (the default suite when no spec is given).
+    /// Run a suite of experiments (the default suite when no spec is given), or one
+    /// shard of it.
     Run(run::RunArgs),
+    /// Join the shards of a run (`run --shard K/N`) into the results of the whole run.
+    Merge(merge::MergeArgs),
     /// Redraw the plots of a results CSV file (PNG and SVG).
     Plot(PlotArgs),
     /// Run the stress suite (leaks, shared edges, far from the origin, degenerate rays
@@ -156,6 +162,13 @@ fn one_line(e: &clap::Error) -> String {
     joined.join(" ").trim_start_matches("error: ").to_owned()
 }
 
+/// Says where the report of a run or merge into `dir` is.
+fn wrote_report(dir: std::path::PathBuf) -> anyhow::Result<bool> {
+    let mut out = std::io::stdout().lock();
+    writeln!(out, "wrote {}", dir.join("REPORT.md").display()).context(output::STDOUT)?;
+    Ok(true)
+}
+
 fn main() -> ExitCode {
     // A process `raylab stress` started to measure one build's memory does only that.
     if raylab_stress::answer_build_probe() {
@@ -189,11 +202,8 @@ fn main() -> ExitCode {
             .context(output::STDOUT)
             .map(|()| true),
         Command::Run(args) if args.is_timing_block() => run::time_block(args).map(|()| true),
-        Command::Run(args) => run::run(args).and_then(|dir| {
-            let mut out = std::io::stdout().lock();
-            writeln!(out, "wrote {}", dir.join("REPORT.md").display()).context(output::STDOUT)?;
-            Ok(true)
-        }),
+        Command::Run(args) => run::run(args).and_then(wrote_report),
+        Command::Merge(args) => merge::run(args).and_then(wrote_report),
         Command::Plot(args) => {
             let dir = args.out.clone().unwrap_or_else(|| {
                 args.csv

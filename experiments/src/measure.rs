@@ -65,13 +65,7 @@ pub fn time_trace<A: Accelerator>(
     cap: Duration,
     pool: &rayon::ThreadPool,
 ) -> Vec<Pass> {
-    let min_rounds = repeats.max(timing::MIN_REPEATS);
-    let schedule = Schedule {
-        min_rounds,
-        max_rounds: timing::MAX_ROUNDS.max(min_rounds),
-        cap,
-    };
-    timing::interleave(&[()], schedule, |_| {
+    timing::interleave(&[()], Schedule::alone(repeats, cap), |_| {
         Pass::time_on(pool, || {
             black_box(trace(accel, black_box(rays), query, pool));
         })

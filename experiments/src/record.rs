@@ -120,6 +120,10 @@ pub struct Record {
     pub commit: String,
     /// CPU model of the machine that measured.
     pub machine: String,
+    /// Host name of the machine that measured: the parts of a sharded run may come from
+    /// several. Absent from files written before it existed, which still read.
+    #[serde(default)]
+    pub host: String,
     /// Instruction set the structure's queries ran with, for one that chooses it at run
     /// time (`bvh`: `avx512`, `avx2`, `sse2`); empty for code compiled for the target's
     /// baseline only.
@@ -282,6 +286,37 @@ mod tests {
             "missing values are empty cells: {text}"
         );
         assert_eq!(read_csv(&path).unwrap(), vec![r]);
+    }
+
+    #[test]
+    fn files_from_before_the_host_column_still_read() {
+        let r = Record {
+            experiment: "scenes".into(),
+            host: "node7".into(),
+            ..Record::default()
+        };
+        let text = String::from_utf8(to_csv(std::slice::from_ref(&r)).unwrap()).unwrap();
+        let column = text
+            .lines()
+            .next()
+            .unwrap()
+            .split(',')
+            .position(|c| c == "host")
+            .unwrap();
+        let old: String = text
+            .lines()
+            .map(|l| {
+                let mut cells: Vec<&str> = l.split(',').collect();
+                cells.remove(column);
+                cells.join(",") + "\n"
+            })
+            .collect();
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("old.csv");
+        std::fs::write(&path, old).unwrap();
+        let read = read_csv(&path).unwrap();
+        assert_eq!(read[0].host, "");
+        assert_eq!(read[0].experiment, "scenes");
     }
 
     #[test]

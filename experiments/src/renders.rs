@@ -2,6 +2,7 @@
 //! criteria (against a deep, unterminated reference render), and the ablation of the skip
 //! rules (time with and without them, the images asserted identical).
 
+use crate::cost;
 use crate::record::Record;
 use crate::spec::{Experiment, Kind};
 use crate::timing::{self, Pass, Schedule};
@@ -31,14 +32,8 @@ fn timed_render(
     // interval, and more until it is within ±3% or the cap is spent.
     let first =
         render(scene, accel, o, &|_| {}).with_context(|| format!("rendering {}", scene.name))?;
-    let min_rounds = repeats.max(timing::MIN_REPEATS);
-    let schedule = Schedule {
-        min_rounds,
-        max_rounds: timing::MAX_ROUNDS.max(min_rounds),
-        cap,
-    };
     let mut failed = None;
-    let passes = timing::interleave(&[()], schedule, |_| {
+    let passes = timing::interleave(&[()], Schedule::alone(repeats, cap), |_| {
         // The render runs on its own pool: the process's CPU clock sums its workers.
         let cpu = ProcessTime::now();
         match render(scene, accel, o, &|_| {}) {
@@ -77,6 +72,32 @@ pub fn rmse_psnr(a: &Image, b: &Image) -> (f64, f64) {
         20.0 * (255.0 / rmse).log10()
     };
     (rmse, psnr)
+}
+
+/// Rays a render traces per pixel, for its estimated cost: `builtin:spheres`, with its
+/// two lights, mirror and glass, traced 3.1 at depth 5 in `results/default/`.
+const RAYS_PER_PIXEL: u128 = 3;
+
+/// The estimated cost (`crate::cost`) of [`measure`] on a scene of `prims` primitives:
+/// every structure built once and each of the experiment's renders timed through it.
+pub fn cost(exp: &Experiment, prims: usize, threads: usize) -> Result<u128> {
+    let renders = match exp.kind {
+        Kind::RenderError => 1 + DEPTHS.len() * CUTOFFS.len(),
+        // Skips on, each rule off alone, all off.
+        _ => 2 + SkipRules::NAMES.len(),
+    } as u128;
+    let [width, height] = exp.image_size;
+    let rays = (u128::from(width) * u128::from(height) * RAYS_PER_PIXEL) as usize;
+    let schedule = Schedule::alone(exp.repeats, Duration::from_secs_f64(exp.cell_seconds));
+    Ok(exp
+        .configs()?
+        .iter()
+        .map(|c| {
+            let one = cost::trace(c, prims, rays, threads);
+            // The first render of each, whose image the row reports, then its timing.
+            cost::build(c, prims) + renders * (one + cost::timed(&schedule, one))
+        })
+        .sum())
 }
 
 /// Rows of a `render-error` or `ablation` experiment on one scene.

@@ -3,7 +3,7 @@
 use crate::provenance::Provenance;
 use crate::record::Record;
 use crate::spec::{Experiment, Kind};
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write;
 use std::path::PathBuf;
 use std::time::Duration;
@@ -224,29 +224,65 @@ pub fn summary(sections: &[Section]) -> Option<String> {
     Some(out)
 }
 
-/// Renders the whole report.
-pub fn render(
-    suite: &str,
-    p: &Provenance,
-    sections: &[Section],
-    elapsed: Duration,
-    quick: bool,
-) -> String {
-    let mut out = format!(
-        "# raylab results: suite `{suite}`{}\n\n",
-        if quick { " (quick)" } else { "" }
-    );
+/// The machines that measured: `CPU (N cores)`, and for a merged run how many shards
+/// ran on which hosts of each.
+fn machines(p: &Provenance) -> String {
+    if p.parts.is_empty() {
+        return format!("{} ({} cores)", p.cpu, p.cores);
+    }
+    let mut hosts: BTreeMap<(&str, usize), BTreeSet<&str>> = BTreeMap::new();
+    for m in p.measurers() {
+        hosts
+            .entry((m.cpu.as_str(), m.cores))
+            .or_default()
+            .insert(m.host.as_str());
+    }
+    let list: Vec<String> = hosts
+        .iter()
+        .map(|((cpu, cores), hosts)| {
+            let noun = if hosts.len() == 1 { "host" } else { "hosts" };
+            let hosts: Vec<&str> = hosts.iter().copied().collect();
+            format!("{cpu} ({cores} cores; {noun} {})", hosts.join(", "))
+        })
+        .collect();
+    format!("{} in {} shards", list.join(" and "), p.parts.len())
+}
+
+/// Renders the whole report of a run (or a merged one) that took `elapsed`.
+pub fn render(p: &Provenance, sections: &[Section], elapsed: Duration) -> String {
+    let mut out = format!("# raylab results: suite `{}`", p.spec.suite);
+    if p.spec.quick {
+        out.push_str(" (quick)");
+    }
+    if let Some(record) = &p.shard {
+        let _ = write!(
+            out,
+            ", shard {} of {}",
+            record.shard.index, record.shard.count
+        );
+    }
+    out.push_str("\n\n");
+    // A merge's own toolchain is not the one that measured; the parts agree on commit
+    // and profile (the merge checks), so the first part's stand for all.
+    let measured = p.measurers()[0];
     let _ = writeln!(
         out,
-        "Measured on {} ({} cores), {}, {} build, commit `{}`, in {:.0} s. Every structure's answers were compared with the naive structure's before its speed was recorded (the `mismatches` column).\n\n\
+        "Measured on {}, {}, {} build, commit `{}`, in {:.0} s. Every structure's answers were compared with the naive structure's before its speed was recorded (the `mismatches` column).\n\n\
          **How to read the timings.** Every structure cell (scene × ray kind × threads) is timed in 5 blocks, each in a process of its own, because processes disagree by more than the passes within one do. Within a block the structures are timed round robin after one warm-up pass each, repeat r of every structure before repeat r + 1 of any, the order rotated each round, at least 3 rounds. Tables use the wall clock (what a user waits for; the CSV has the tracing threads' CPU time beside it, which is lower where the machine took the core away). A timing's 95% interval is Student's t interval of the mean of the block medians, widened to contain the order-statistic interval of all passes (Kalibera and Jones 2013); build intervals are order-statistic intervals (the range for fewer than 6 builds); a `*` marks a timing whose interval is wider than ±5%. The **ratio** is a structure's time per ray divided by the reference's in the same round, its median over all rounds, with the same interval over blocks: on a shared machine it is the figure that survives drift, so compare structures by it. A cell that two experiments measure (same scene, ray kind, rays, threads, repeats and structures) is measured once and shown in both. Counts come from a separate counted pass and are exact.\n",
-        p.cpu,
-        p.cores,
-        p.rustc,
-        p.profile,
-        p.commit,
+        machines(p),
+        measured.rustc,
+        measured.profile,
+        measured.commit,
         elapsed.as_secs_f64()
     );
+    if p.hosts.len() > 1 {
+        let _ = writeln!(
+            out,
+            "The shards ran on {} hosts ({}): ratios are taken within a cell, on one host, but absolute times of two hosts compare only where the machines are alike (the CSV's `host` column says which measured each row).\n",
+            p.hosts.len(),
+            p.hosts.join(", ")
+        );
+    }
     if let Some(summary) = summary(sections) {
         let _ = writeln!(out, "{summary}");
     }

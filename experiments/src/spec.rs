@@ -3,16 +3,16 @@
 use anyhow::{Context, Result, bail};
 use raylab_accel::AccelConfig;
 use raylab_scene::RayKind;
-use serde::Deserialize;
-use std::path::Path;
+use serde::{Deserialize, Serialize};
 
 /// The suite `raylab run` runs when given no spec (the README's main command).
 pub const DEFAULT_SPEC: &str = include_str!("../specs/default.toml");
 
 use crate::args::{MAX_RAYS, MAX_REPEATS};
+use crate::provenance::SpecIdentity;
 
 /// A suite of experiments.
-#[derive(Clone, Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Spec {
     /// Name; results go to `results/<suite>/`.
@@ -26,7 +26,7 @@ pub struct Spec {
 }
 
 /// What an experiment measures.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Kind {
     /// Build time, trace time, work and memory against scene size.
@@ -61,7 +61,7 @@ impl Kind {
 }
 
 /// One experiment of a suite.
-#[derive(Clone, Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Experiment {
     /// What it measures.
@@ -201,11 +201,16 @@ impl Spec {
         Ok(spec)
     }
 
-    /// Reads a spec file.
-    pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read '{}'", path.display()))?;
-        Self::parse(&text, &path.display().to_string())
+    /// What identifies this spec run as `experiments` (its own, or their `--quick`
+    /// forms): the fingerprint of the suite, seed and experiments in canonical JSON.
+    pub fn identity(&self, experiments: &[Experiment], quick: bool) -> SpecIdentity {
+        let canonical = serde_json::to_vec(&(&self.suite, self.seed, experiments))
+            .expect("a spec is plain data and serialises");
+        SpecIdentity {
+            suite: self.suite.clone(),
+            fingerprint: crate::shard::fingerprint(&canonical),
+            quick,
+        }
     }
 
     fn check(&self) -> Result<()> {
@@ -297,6 +302,26 @@ mod tests {
         let bad_accel = "suite = \"x\"\n[[experiment]]\nkind = \"scenes\"\nscenes = [\"builtin:spheres\"]\nstructures = [\"octtree\"]\n";
         let e = format!("{:#}", Spec::parse(bad_accel, "c.toml").unwrap_err());
         assert!(e.contains("octtree") && e.contains("experiment 1"), "{e}");
+    }
+
+    #[test]
+    fn the_identity_ignores_layout_and_follows_what_runs() {
+        let a =
+            "suite = \"x\"\n[[experiment]]\nkind = \"scenes\"\nscenes = [\"builtin:spheres\"]\n";
+        let b = format!("# a comment\n{}", a.replace(" = ", "="));
+        let id = |text: &str, quick: bool| {
+            let spec = Spec::parse(text, "t.toml").unwrap();
+            let experiments: Vec<Experiment> = spec
+                .experiments
+                .iter()
+                .map(|e| if quick { e.quick() } else { e.clone() })
+                .collect();
+            spec.identity(&experiments, quick)
+        };
+        assert_eq!(id(a, false), id(&b, false));
+        assert_ne!(id(a, false).fingerprint, id(a, true).fingerprint);
+        let c = a.replace("spheres", "teapot");
+        assert_ne!(id(a, false).fingerprint, id(&c, false).fingerprint);
     }
 
     #[test]

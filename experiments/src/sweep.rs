@@ -11,8 +11,10 @@
 //!
 //! A cell that two experiments share (the same scene, ray kind, threads, rays, repeats
 //! and structures) is measured once, by the first, and the second copies its rows, so
-//! two tables of one report cannot disagree about it.
+//! two tables of one report cannot disagree about it. A shard (`crate::shard`) keeps only
+//! some units; the rows it gives are those of its units, copies included.
 
+use crate::cost;
 use crate::measure::{self, query_for};
 use crate::record::Record;
 use crate::spec::{Experiment, Kind};
@@ -139,6 +141,33 @@ impl<'e> Cells<'e> {
         names
     }
 
+    /// The estimated cost of each unit (`crate::cost`), given each scene's primitives.
+    pub fn costs(&self, prims: impl Fn(&str) -> usize) -> Vec<u128> {
+        self.units.iter().map(|u| u.cost(prims(&u.scene))).collect()
+    }
+
+    /// Keeps only the units `keep` says (one flag per unit, in plan order), as a shard
+    /// does; the rows of every experiment then hold the kept units' cells only.
+    pub fn keep(&mut self, keep: &[bool]) {
+        let mut new_index = Vec::with_capacity(self.units.len());
+        let mut kept = 0;
+        for &k in keep {
+            new_index.push(k.then_some(kept));
+            kept += usize::from(k);
+        }
+        let mut flags = keep.iter();
+        self.units
+            .retain(|_| flags.next().copied().unwrap_or(false));
+        self.sources
+            .retain(|_, (u, _)| match new_index.get(*u).copied().flatten() {
+                Some(n) => {
+                    *u = n;
+                    true
+                }
+                None => false,
+            });
+    }
+
     /// Times block `block` of every cell, in this process: builds every structure anew,
     /// then times them round robin on each ray set. Returns what it measured.
     pub fn time_block(
@@ -184,22 +213,57 @@ impl<'e> Cells<'e> {
         self.units.len()
     }
 
-    /// The rows of experiment `e` (its index in the plan's list), in the order of its
-    /// scenes, thread counts and ray kinds, named after it.
-    pub fn rows(&self, e: usize, exp: &Experiment) -> Vec<Record> {
-        let mut rows = Vec::new();
+    /// The rows of experiment `e` (its index in the plan's list), named after it, by
+    /// slot: one per scene, thread count and ray kind, in that order ([`slot_count`]);
+    /// `None` for a cell whose unit this plan does not keep.
+    pub fn rows(&self, e: usize, exp: &Experiment) -> Vec<Option<Vec<Record>>> {
+        let mut slots = Vec::new();
         for scene in exp.scene_names(self.seed) {
             for &threads in &exp.threads {
                 for &kind in &exp.ray_kinds {
-                    let (u, k) = self.sources[&(e, scene.clone(), threads, kind)];
-                    rows.extend(self.units[u].rows[k].iter().cloned().map(|mut r| {
-                        r.experiment = exp.kind.name().into();
-                        r
+                    let source = self.sources.get(&(e, scene.clone(), threads, kind));
+                    slots.push(source.map(|&(u, k)| {
+                        self.units[u].rows[k]
+                            .iter()
+                            .cloned()
+                            .map(|mut r| {
+                                r.experiment = exp.kind.name().into();
+                                r
+                            })
+                            .collect()
                     }));
                 }
             }
         }
-        rows
+        slots
+    }
+}
+
+/// The slots of a structure experiment's rows ([`Cells::rows`]): its scenes × thread
+/// counts × ray kinds.
+pub fn slot_count(exp: &Experiment, seed: u64) -> usize {
+    exp.scene_names(seed).len() * exp.threads.len() * exp.ray_kinds.len()
+}
+
+/// How a block of a cell times each structure: its share of the cell's time cap and of
+/// the repeats, at least 3, so that every block has a median of its own.
+fn block_schedule(exp: &Experiment) -> Schedule {
+    let blocks = timing::BLOCKS;
+    Schedule {
+        min_rounds: exp.repeats.max(timing::MIN_REPEATS).div_ceil(blocks).max(3),
+        max_rounds: timing::MAX_ROUNDS.max(exp.repeats).div_ceil(blocks),
+        cap: Duration::from_secs_f64(exp.cell_seconds / blocks as f64),
+    }
+}
+
+/// Laps of a pass over the `timed` rays of a set of `rays`: they follow from the set's
+/// size, the same for every structure and run; naive's prefix is sized by its budget
+/// and traced once.
+fn laps(timed: usize, rays: usize) -> u32 {
+    if timed < rays {
+        1
+    } else {
+        timing::laps_for(timed)
     }
 }
 
@@ -238,27 +302,14 @@ impl Unit<'_> {
         let pool = measure::pool(self.threads)?;
         let mut build_ms = vec![Vec::new(); self.configs.len()];
         let built = build_round(&self.configs, &scene.prims, block, &mut build_ms, &pool)?;
-        // Each block spends its share of the cell's time cap and makes its share of the
-        // repeats, at least 3, so that every block has a median of its own.
-        let blocks = timing::BLOCKS;
-        let schedule = Schedule {
-            min_rounds: exp.repeats.max(timing::MIN_REPEATS).div_ceil(blocks).max(3),
-            max_rounds: timing::MAX_ROUNDS.max(exp.repeats).div_ceil(blocks),
-            cap: Duration::from_secs_f64(exp.cell_seconds / blocks as f64),
-        };
+        let schedule = block_schedule(exp);
         let indices: Vec<usize> = (0..self.configs.len()).collect();
         let mut passes = Vec::new();
         for set in &self.sets {
             let query = query_for(set.kind);
             let timed = self.timed(scene, set);
             passes.push(timing::interleave(&indices, schedule, |&i| {
-                // Laps follow from the set's size, the same for every structure and run;
-                // naive's prefix is sized by its budget and traced once.
-                let laps = if timed[i].len() < set.rays.len() {
-                    1
-                } else {
-                    timing::laps_for(timed[i].len())
-                };
+                let laps = laps(timed[i].len(), set.rays.len());
                 Pass::time_on(&pool, || {
                     for _ in 0..laps {
                         black_box(measure::trace(&built[i].accel, timed[i], query, &pool));
@@ -346,22 +397,61 @@ impl Unit<'_> {
         Ok(())
     }
 
+    /// The estimated cost of the unit over a scene of `prims` primitives: every process
+    /// builds the structures (and the BVH that finds primary hits for the ray sets), each
+    /// block times every ray kind, and the run's own process counts every structure once
+    /// and checks its answers (closest, any and all hits) against naive's.
+    fn cost(&self, prims: usize) -> u128 {
+        let exp = self.exp;
+        let processes = (timing::BLOCKS + 1) as u128;
+        let finder = AccelConfig::parse("bvh").map_or(0, |bvh| cost::build(&bvh, prims));
+        let builds: u128 = self.configs.iter().map(|c| cost::build(c, prims)).sum();
+        let round: u128 = self
+            .configs
+            .iter()
+            .map(|c| {
+                let timed = self.timed_len(c, prims, exp.rays);
+                let laps = laps(timed, exp.rays) as usize;
+                cost::trace(c, prims, timed * laps, self.threads)
+            })
+            .sum();
+        // The counted pass traces what was timed (naive, its prefix); the check asks the
+        // three queries of every verified ray, as naive's reference answers do.
+        let verified = measure::naive_sample(prims, exp.rays, measure::NAIVE_TEST_BUDGET);
+        let counted_and_checked: u128 = self
+            .configs
+            .iter()
+            .map(|c| {
+                let counted = self.timed_len(c, prims, exp.rays);
+                cost::trace(c, prims, counted, self.threads)
+                    + 3 * cost::trace(c, prims, verified, 1)
+            })
+            .sum();
+        let reference = cost::naive_tests(3 * verified as u128 * prims as u128);
+        let per_kind = timing::BLOCKS as u128 * cost::timed(&block_schedule(exp), round)
+            + counted_and_checked
+            + reference;
+        processes * (builds + finder) + self.kinds.len() as u128 * per_kind
+    }
+
     /// The rays each structure is timed on: the whole set, but for naive a prefix within
     /// `naive_tests` ray/primitive tests per pass (every round times every structure, and
     /// a full naive pass would take most of each round).
     fn timed<'s>(&self, scene: &Scene, set: &'s RaySet) -> Vec<&'s [Ray]> {
-        let naive_rays =
-            measure::naive_sample(scene.prims.len(), set.rays.len(), self.exp.naive_tests);
         self.configs
             .iter()
-            .map(|c| {
-                if c.is_naive() {
-                    &set.rays[..naive_rays]
-                } else {
-                    &set.rays[..]
-                }
-            })
+            .map(|c| &set.rays[..self.timed_len(c, scene.prims.len(), set.rays.len())])
             .collect()
+    }
+
+    /// How many of a set of `rays` rays [`Unit::timed`] times `config` on, over a scene
+    /// of `prims` primitives.
+    fn timed_len(&self, config: &AccelConfig, prims: usize, rays: usize) -> usize {
+        if config.is_naive() {
+            measure::naive_sample(prims, rays, self.exp.naive_tests)
+        } else {
+            rays
+        }
     }
 
     /// One row per structure of a finished cell: timings and ratios over all blocks,

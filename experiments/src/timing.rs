@@ -239,6 +239,20 @@ pub struct Schedule {
     pub cap: Duration,
 }
 
+impl Schedule {
+    /// The schedule of one item timed on its own (a kernel, an offset, a render): at
+    /// least `repeats` rounds and as many as give the median a 95% interval, more until
+    /// it is within ±[`TARGET`] or `cap` is spent.
+    pub fn alone(repeats: usize, cap: Duration) -> Schedule {
+        let min_rounds = repeats.max(MIN_REPEATS);
+        Schedule {
+            min_rounds,
+            max_rounds: MAX_ROUNDS.max(min_rounds),
+            cap,
+        }
+    }
+}
+
 /// Times every item round robin: one warm-up pass each, then rounds of one pass of every
 /// item, the order rotated by one each round (so no item always follows the same
 /// neighbour or always goes first after a pause), until every item's wall-time interval

@@ -52,6 +52,7 @@ fn bench_writes_a_row_per_structure_and_run_json() {
         "seed",
         "commit",
         "machine",
+        "host",
         "isa",
     ] {
         assert!(header.split(',').any(|c| c == column), "{column}: {header}");
@@ -73,7 +74,7 @@ fn bench_writes_a_row_per_structure_and_run_json() {
         assert_eq!(r["verified"], "200", "every ray verified: {r:?}");
         assert_eq!(r["sample"], "", "every ray timed: {r:?}");
         assert!(r["trace_ms_min"].parse::<f64>().unwrap() > 0.0, "{r:?}");
-        assert!(!r["machine"].is_empty(), "{r:?}");
+        assert!(!r["machine"].is_empty() && !r["host"].is_empty(), "{r:?}");
     }
     assert_eq!(
         rows[1]["params"],
@@ -101,7 +102,10 @@ fn bench_writes_a_row_per_structure_and_run_json() {
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let json = std::fs::read_to_string(dir.path().join("bench/soup.run.json")).unwrap();
     assert!(
-        json.contains("\"cpu\"") && json.contains("\"command\"") && json.contains("\"isa\""),
+        json.contains("\"cpu\"")
+            && json.contains("\"host\"")
+            && json.contains("\"command\"")
+            && json.contains("\"isa\""),
         "{json}"
     );
     assert!(out.contains("Mrays/s"), "{out}");
