@@ -488,7 +488,10 @@ mod tests {
         let (n, lo, hi) = pays_off(&grid, &naive).unwrap();
         assert!((n - 10.0 / 0.9).abs() < 1e-9, "{n}");
         assert!(lo < n && n < hi, "{lo} {n} {hi}");
-        assert_eq!(pays_off(&naive, &grid), Some((0.0, 0.0, 0.0)));
+        // Naive is ahead only for few rays: it never pays off over a structure.
+        assert_eq!(pays_off(&naive, &grid), None);
+        let cheap_and_fast = cost("cheap", 5.0, 0.05);
+        assert_eq!(pays_off(&cheap_and_fast, &grid), Some((0.0, 0.0, 0.0)));
         assert_eq!(pays_off(&cost("slow", 5.0, 2.0), &naive), None);
         // Overlapping per-ray intervals: the upper end is unbounded.
         let close = cost("close", 10.0, 0.98);

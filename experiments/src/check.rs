@@ -338,8 +338,12 @@ mod tests {
             &bar,
         )
         .unwrap();
-        assert_eq!(rows.len(), 4);
-        assert_eq!(bar.position(), 4, "one step per structure and kind");
+        assert_eq!(rows.len(), RayKind::ALL.len());
+        assert_eq!(
+            bar.position(),
+            RayKind::ALL.len() as u64,
+            "one step per structure and kind"
+        );
         for r in &rows {
             assert_eq!(r.mismatches, 0, "{r:?}");
             assert_eq!(r.counters.prims_tested, 50 * r.rays as u64, "{r:?}");
@@ -348,7 +352,7 @@ mod tests {
         write_table(&mut table, &rows).unwrap();
         let table = String::from_utf8(table).unwrap();
         assert!(table.starts_with("scene "), "{table}");
-        assert_eq!(table.lines().count(), 5, "{table}");
+        assert_eq!(table.lines().count(), RayKind::ALL.len() + 1, "{table}");
         let csv = String::from_utf8(csv_bytes(&rows, 5, "abc1234").unwrap()).unwrap();
         assert!(csv.starts_with(&(CSV_HEADER.join(",") + "\n")), "{csv}");
         assert!(

@@ -29,7 +29,14 @@ fn check_all_structures_on_spheres_agrees() {
         .take_while(|l| l.starts_with("builtin:"))
         .map(|l| l.split_whitespace().collect())
         .collect();
-    let kinds = ["primary", "shadow", "secondary", "random"];
+    let kinds = [
+        "primary",
+        "shadow",
+        "reflection",
+        "refraction",
+        "secondary",
+        "random",
+    ];
     let labels: Vec<String> = AccelConfig::all().iter().map(AccelConfig::label).collect();
     assert_eq!(rows.len(), kinds.len() * labels.len(), "{out}");
     for row in &rows {
