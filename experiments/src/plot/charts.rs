@@ -329,7 +329,7 @@ fn matrices(records: &[Record]) -> Vec<(String, Chart)> {
             let per_ray = |a: &String| {
                 rs.iter()
                     .find(|r| &name_of(r) == a)
-                    .and_then(|r| crate::analysis::per_ray_ms(r))
+                    .and_then(crate::analysis::per_ray_ms)
                     .map(|t| t.0)
             };
             let times: Vec<Option<f64>> = cols.iter().map(per_ray).collect();
