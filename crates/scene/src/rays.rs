@@ -14,22 +14,24 @@ use serde::{Deserialize, Serialize};
 /// Which workload a ray set models.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
+// The discriminants seed each kind's generator (see `generate_rays`): they are fixed so
+// that a kind added later leaves every other kind's rays as they were.
 pub enum RayKind {
     /// Camera rays through pixel centres: coherent.
-    Primary,
+    Primary = 0,
     /// From primary hits to each light, ending just before it: any-hit queries.
-    Shadow,
+    Shadow = 1,
     /// From primary hits, the mirror direction: what the renderer traces from a
     /// reflective surface, whatever the surface's own material.
-    Reflection,
+    Reflection = 4,
     /// From primary hits, through the surface as if it were glass of index 1.5 (or the
     /// material's own index where it transmits), the mirror direction where total
     /// internal reflection leaves no refracted ray.
-    Refraction,
+    Refraction = 5,
     /// From primary hits, alternately mirror-reflected and cosine-distributed bounces.
-    Secondary,
+    Secondary = 2,
     /// Origins uniform in the scene bounds, directions uniform on the sphere: incoherent.
-    Random,
+    Random = 3,
 }
 
 impl RayKind {
