@@ -4,6 +4,7 @@
 //! so a merged or an old results file gives the same tables as the run that wrote it.
 
 use crate::record::Record;
+use crate::report::short_scene;
 use std::collections::BTreeMap;
 use std::fmt::Write;
 
@@ -25,10 +26,6 @@ fn structure(r: &Record) -> String {
     } else {
         format!("{}:{}", r.accel, r.params)
     }
-}
-
-fn short_scene(s: &str) -> &str {
-    s.strip_prefix("builtin:").unwrap_or(s)
 }
 
 /// A count for a sentence: 950, 12k, 3.4M, 1.2G.

@@ -59,7 +59,8 @@ fn cell(v: Option<f64>) -> String {
     }
 }
 
-fn short_scene(s: &str) -> &str {
+/// A scene name without the `builtin:` prefix, as tables show it.
+pub fn short_scene(s: &str) -> &str {
     s.strip_prefix("builtin:").unwrap_or(s)
 }
 
