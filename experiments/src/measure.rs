@@ -138,6 +138,13 @@ pub const NAIVE_TEST_BUDGET: u64 = 50_000_000;
 /// its prefix is kept to a small part of a round.
 pub const NAIVE_TIMED_TESTS: u64 = 5_000_000;
 
+/// Ray/primitive tests of naive's reference answers, against which a cell checks every
+/// structure: ten times its timed prefix's (`naive_tests`), so [`NAIVE_TEST_BUDGET`]
+/// by default and a tenth of it with `--quick`.
+pub fn verify_budget(naive_tests: u64) -> u64 {
+    naive_tests.saturating_mul(NAIVE_TEST_BUDGET / NAIVE_TIMED_TESTS)
+}
+
 /// How many rays naive can afford on a scene of `prims` primitives within `budget`
 /// ray/primitive tests per pass (at least 64).
 pub fn naive_sample(prims: usize, rays: usize, budget: u64) -> usize {

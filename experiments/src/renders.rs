@@ -231,6 +231,8 @@ mod tests {
             rel_to: "bvh".into(),
             naive_tests: 1_000_000,
             threads: vec![1],
+            blocks: 1,
+            pass_rays: 1,
         };
         let rows = measure(&scene, &exp, 1, 1).unwrap();
         let variants: Vec<&str> = rows.iter().map(|r| r.variant.as_str()).collect();

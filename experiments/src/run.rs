@@ -16,7 +16,6 @@ use crate::record::{Record, to_csv};
 use crate::shard::{self, Shard, ShardRecord, SlotRows};
 use crate::spec::{DEFAULT_SPEC, Experiment, Kind, Spec};
 use crate::sweep::{self, Cells, UnitBlock};
-use crate::timing;
 use crate::{kernels, plot, renders, report};
 use anyhow::{Context, Result};
 use raylab_scene::Scene;
@@ -221,10 +220,10 @@ pub fn run(args: &RunArgs) -> Result<PathBuf> {
     let started = Instant::now();
     // A plan without structure cells (a spec of renders, a shard of other pieces) has no
     // blocks to time: no processes to start.
-    let blocks = if cells.len() == 0 { 0 } else { timing::BLOCKS };
+    let blocks = cells.blocks();
     let bar = progress((blocks + cells.len()) as u64, "structures");
     for block in 0..blocks {
-        bar.set_message(format!("timing block {} of {}", block + 1, timing::BLOCKS));
+        bar.set_message(format!("timing block {} of {blocks}", block + 1));
         cells.add_block(timing_process(args, block, &dir)?)?;
         bar.inc(1);
     }

@@ -9,6 +9,13 @@ use serde::{Deserialize, Serialize};
 pub const DEFAULT_SPEC: &str = include_str!("../specs/default.toml");
 
 use crate::args::{MAX_RAYS, MAX_REPEATS};
+
+/// Timing processes per cell of a `--quick` run: with 3, the interval over them uses
+/// Student's t of 2 degrees of freedom (4.30), where 5 give 2.78.
+const QUICK_BLOCKS: usize = 3;
+
+/// The most timing processes an experiment may ask for.
+const MAX_BLOCKS: usize = 100;
 use crate::provenance::SpecIdentity;
 
 /// A suite of experiments.
@@ -109,6 +116,14 @@ pub struct Experiment {
     /// use, so that the same spec scales further on a bigger machine.
     #[serde(default)]
     pub threads: Vec<usize>,
+    /// Processes each cell is timed in, one after another (structure experiments): the
+    /// intervals are taken over them, as wide as processes disagree (`crate::timing`).
+    #[serde(default = "default_blocks")]
+    pub blocks: usize,
+    /// Rays a timed pass traces at least: a smaller set is traced in laps up to it, so
+    /// that a pass outlasts what the previous structure left in caches and predictors.
+    #[serde(default = "default_pass_rays")]
+    pub pass_rays: usize,
 }
 
 fn default_seed() -> u64 {
@@ -134,6 +149,12 @@ fn default_cell_seconds() -> f64 {
 }
 fn default_rel_to() -> String {
     "bvh".into()
+}
+fn default_blocks() -> usize {
+    crate::timing::BLOCKS
+}
+fn default_pass_rays() -> usize {
+    crate::timing::MIN_PASS_RAYS
 }
 fn default_naive_tests() -> u64 {
     crate::measure::NAIVE_TIMED_TESTS
@@ -202,14 +223,17 @@ impl Experiment {
         }
     }
 
-    /// The same experiment shrunk for `--quick`: a tenth of the rays (at least 500), at
-    /// most 3 repeats, sizes up to 100k, renders at half size, the first thread count only (a `threads`
-    /// experiment keeps its first and last).
+    /// The same experiment shrunk for `--quick`: a tenth of the rays (at least 500) and
+    /// of the rays per pass, at most 3 repeats and 3 timing processes, sizes up to 100k,
+    /// renders at half size, the first thread count only (a `threads` experiment keeps
+    /// its first and last). Its intervals are wider for the fewer processes.
     pub fn quick(&self) -> Self {
         let mut q = self.clone();
         q.image_size = self.image_size.map(|s| (s / 2).max(1));
         q.rays = (self.rays / 10).max(500).min(self.rays);
         q.repeats = self.repeats.min(3);
+        q.blocks = self.blocks.min(QUICK_BLOCKS);
+        q.pass_rays = (self.pass_rays / 10).max(1);
         q.cell_seconds = self.cell_seconds.min(1.5);
         q.naive_tests = self.naive_tests / 10;
         q.sizes.retain(|&n| n <= 100_000);
@@ -293,6 +317,12 @@ impl Spec {
             }
             if e.ray_kinds.is_empty() {
                 bail!("{at}: ray_kinds: none given");
+            }
+            if e.blocks == 0 || e.blocks > MAX_BLOCKS {
+                bail!("{at}: blocks: {} is not in 1..={MAX_BLOCKS}", e.blocks);
+            }
+            if e.pass_rays == 0 || e.pass_rays as u64 > MAX_RAYS {
+                bail!("{at}: pass_rays: {} is not in 1..={MAX_RAYS}", e.pass_rays);
             }
             if !(e.cell_seconds.is_finite() && e.cell_seconds >= 0.0) {
                 bail!("{at}: cell_seconds: must be a finite number of seconds >= 0");
@@ -380,5 +410,10 @@ mod tests {
         );
         let q = e.quick();
         assert_eq!((q.rays, q.repeats, q.sizes.clone()), (2000, 3, vec![10]));
+        assert_eq!((e.blocks, e.pass_rays), (5, 20_000));
+        assert_eq!((q.blocks, q.pass_rays), (3, 2000));
+        let no_blocks = ok.replace("rays = 20000", "blocks = 0");
+        let err = format!("{:#}", Spec::parse(&no_blocks, "f.toml").unwrap_err());
+        assert!(err.contains("f.toml") && err.contains("blocks: 0"), "{err}");
     }
 }

@@ -2,12 +2,14 @@
 //! measured in blocks.
 //!
 //! A cell is a scene, a ray kind and a thread count, timed for every structure of its
-//! experiment. Every cell is timed in [`timing::BLOCKS`] blocks, each block in a process
+//! experiment. Every cell is timed in its experiment's `blocks` blocks
+//! ([`timing::BLOCKS`] by default), each block in a process
 //! of its own (`raylab run` starts them one after another, see `crate::run`), over
 //! structures that process built, and every interval is taken over the blocks
 //! ([`timing::Interval::of_blocks`]): passes inside one process agree better than
 //! processes do. Ray sets are seeded, so every process traces the same rays. Counts and
-//! the check against naive come from one more build in the parent process.
+//! the check against naive come from block 0's process, after its timing, with the
+//! structures it built; the run's own process builds nothing.
 //!
 //! A cell that two experiments share (the same scene, ray kind, threads, rays, repeats
 //! and structures) is measured once, by the first, and the second copies its rows, so
@@ -45,6 +47,8 @@ struct CellKey {
     rel_to: String,
     /// `sah-vs-measured` also counts all-hits queries, which the others do not.
     all_hits: bool,
+    blocks: usize,
+    pass_rays: usize,
 }
 
 /// One experiment's structures on one scene and thread count, over the ray kinds it
@@ -61,6 +65,8 @@ struct Unit<'e> {
     passes: Vec<Vec<Vec<Vec<Pass>>>>,
     /// `build_ms[structure]`, one per block and more from the last builds.
     build_ms: Vec<Vec<f64>>,
+    /// What block 0 counted, per ray kind.
+    counted: Vec<Vec<Counted>>,
     /// Rows per ray kind, once the last sweep is done.
     rows: Vec<Vec<Record>>,
 }
@@ -105,6 +111,7 @@ impl<'e> Cells<'e> {
                         sets: Vec::new(),
                         passes: Vec::new(),
                         build_ms: vec![Vec::new(); configs.len()],
+                        counted: Vec::new(),
                         rows: Vec::new(),
                     };
                     for &kind in &exp.ray_kinds {
@@ -117,6 +124,8 @@ impl<'e> Cells<'e> {
                             structures: labels.clone(),
                             rel_to: exp.rel_to.clone(),
                             all_hits: exp.kind == Kind::SahVsMeasured,
+                            blocks: exp.blocks,
+                            pass_rays: exp.pass_rays,
                         };
                         let source = *owner.entry(key).or_insert_with(|| {
                             unit.kinds.push(kind);
@@ -135,6 +144,12 @@ impl<'e> Cells<'e> {
             sources,
             seed,
         })
+    }
+
+    /// Timing processes the plan needs: the most blocks of any cell (a cell of fewer
+    /// blocks sits out the processes past its own).
+    pub fn blocks(&self) -> usize {
+        self.units.iter().map(|u| u.exp.blocks).max().unwrap_or(0)
     }
 
     /// The scenes the cells are on.
@@ -199,9 +214,7 @@ impl<'e> Cells<'e> {
         Ok(())
     }
 
-    /// After the blocks: builds every structure again (more often while the builds took
-    /// less than the cell's time cap, for the build interval), counts, checks against
-    /// naive and makes the rows.
+    /// After the blocks: makes the rows from what they timed and block 0 counted.
     pub fn finish(&mut self, scenes: &HashMap<String, Scene>, bar: &ProgressBar) -> Result<()> {
         for unit in &mut self.units {
             bar.set_message(unit.scene.clone());
@@ -251,7 +264,7 @@ pub fn slot_count(exp: &Experiment, seed: u64) -> usize {
 /// How a block of a cell times each structure: its share of the cell's time cap and of
 /// the repeats, at least 3, so that every block has a median of its own.
 fn block_schedule(exp: &Experiment) -> Schedule {
-    let blocks = timing::BLOCKS;
+    let blocks = exp.blocks;
     Schedule {
         min_rounds: exp.repeats.max(timing::MIN_REPEATS).div_ceil(blocks).max(3),
         max_rounds: timing::MAX_ROUNDS.max(exp.repeats).div_ceil(blocks),
@@ -259,23 +272,48 @@ fn block_schedule(exp: &Experiment) -> Schedule {
     }
 }
 
-/// Laps of a pass over the `timed` rays of a set of `rays`: they follow from the set's
-/// size, the same for every structure and run; naive's prefix is sized by its budget
-/// and traced once.
-fn laps(timed: usize, rays: usize) -> u32 {
+/// Laps of a pass over the `timed` rays of a set of `rays`, up to `pass_rays`: they
+/// follow from the set's size, the same for every structure and run; naive's prefix is
+/// sized by its budget and traced once.
+fn laps(timed: usize, rays: usize, pass_rays: usize) -> u32 {
     if timed < rays {
         1
     } else {
-        timing::laps_for(timed)
+        timing::laps_for(timed, pass_rays)
     }
 }
 
-/// What one process measured of one unit in one block: `passes[set][structure]` and
-/// the build time of each structure in milliseconds.
+/// What one process measured of one unit in one block: `passes[set][structure]`, the
+/// build time of each structure in milliseconds, and in block 0 only, what was counted
+/// (`counted[set][structure]`).
 #[derive(serde::Serialize, serde::Deserialize)]
 pub struct UnitBlock {
     passes: Vec<Vec<Vec<Pass>>>,
     build_ms: Vec<f64>,
+    counted: Vec<Vec<Counted>>,
+}
+
+/// What block 0 counts of one structure on one ray set once its timing is done, with the
+/// structures it built: the work of one counted pass, the check against naive and what
+/// the build reports. The run's own process makes the rows from it and builds nothing.
+#[derive(Clone, serde::Serialize, serde::Deserialize)]
+struct Counted {
+    /// Rays in the set, and how many of them were timed (naive: a prefix).
+    rays: u64,
+    timed: u64,
+    /// Per the timed rays; `None` where the structure cannot count it (never a 0).
+    nodes: Option<u64>,
+    boxes: Option<u64>,
+    prims: Option<u64>,
+    measured_cost: Option<f64>,
+    measured_cost_all: Option<f64>,
+    mismatches: u64,
+    verified: u64,
+    bytes: u64,
+    sah_cost: Option<f64>,
+    /// The instruction set the traversal uses, as the CSV writes it.
+    isa: String,
+    parallel_build: bool,
 }
 
 impl Unit<'_> {
@@ -299,38 +337,116 @@ impl Unit<'_> {
         Ok(())
     }
 
+    /// Times block `block` of the unit (and in block 0 counts and checks, after the
+    /// timing); past its experiment's blocks, measures nothing.
     fn time_block(&mut self, scene: &Scene, block: usize) -> Result<UnitBlock> {
-        self.ensure_sets(scene)?;
         let exp = self.exp;
+        let mut measured = UnitBlock {
+            passes: Vec::new(),
+            build_ms: Vec::new(),
+            counted: Vec::new(),
+        };
+        if block >= exp.blocks {
+            return Ok(measured);
+        }
+        self.ensure_sets(scene)?;
         let pool = measure::pool(self.threads)?;
         let mut build_ms = vec![Vec::new(); self.configs.len()];
         let built = build_round(&self.configs, &scene.prims, block, &mut build_ms, &pool)?;
         let schedule = block_schedule(exp);
         let indices: Vec<usize> = (0..self.configs.len()).collect();
-        let mut passes = Vec::new();
         for set in &self.sets {
             let query = query_for(set.kind);
             let timed = self.timed(scene, set);
-            passes.push(timing::interleave(&indices, schedule, |&i| {
-                let laps = laps(timed[i].len(), set.rays.len());
-                Pass::time_on(&pool, || {
-                    for _ in 0..laps {
-                        black_box(measure::trace(&built[i].accel, timed[i], query, &pool));
-                    }
-                })
-                .per_lap(laps)
-            }));
+            measured
+                .passes
+                .push(timing::interleave(&indices, schedule, |&i| {
+                    let laps = laps(timed[i].len(), set.rays.len(), exp.pass_rays);
+                    Pass::time_on(&pool, || {
+                        for _ in 0..laps {
+                            black_box(measure::trace(&built[i].accel, timed[i], query, &pool));
+                        }
+                    })
+                    .per_lap(laps)
+                }));
         }
-        Ok(UnitBlock {
-            passes,
-            build_ms: build_ms.into_iter().flatten().collect(),
-        })
+        measured.build_ms = build_ms.into_iter().flatten().collect();
+        if block == 0 {
+            measured.counted = self
+                .sets
+                .iter()
+                .map(|set| self.count(scene, set, &built, &pool))
+                .collect();
+        }
+        Ok(measured)
+    }
+
+    /// Counts every structure's work on `set` and checks its answers (closest, any and
+    /// all hits) against naive's on the rays the verification budget affords.
+    fn count(
+        &self,
+        scene: &Scene,
+        set: &RaySet,
+        built: &[Built<'_>],
+        pool: &rayon::ThreadPool,
+    ) -> Vec<Counted> {
+        let exp = self.exp;
+        let verified = measure::naive_sample(
+            scene.prims.len(),
+            set.rays.len(),
+            measure::verify_budget(exp.naive_tests),
+        );
+        let naive = Built::naive(&scene.prims);
+        let reference: Vec<Answers> = set.rays[..verified]
+            .iter()
+            .map(|r| Answers::of(&naive.accel, r))
+            .collect();
+        let query = query_for(set.kind);
+        let timed = self.timed(scene, set);
+        built
+            .iter()
+            .zip(timed)
+            .map(|(b, rays)| {
+                let counters = measure::count(&b.accel, rays, query, pool);
+                let counted = b.accel.counted();
+                let (boxes, prims) = (
+                    counted.boxes_tested(&counters),
+                    counted.prims_tested(&counters),
+                );
+                // Only where both terms were counted: a missing count is not a zero.
+                let both = boxes.is_some() && prims.is_some();
+                let n = rays.len() as u64;
+                Counted {
+                    rays: set.rays.len() as u64,
+                    timed: n,
+                    nodes: counted.nodes_visited(&counters),
+                    boxes,
+                    prims,
+                    measured_cost: both.then(|| SahConstants::SCORING.measured_cost(&counters, n)),
+                    measured_cost_all: (both && exp.kind == Kind::SahVsMeasured).then(|| {
+                        let all = measure::count(&b.accel, rays, measure::Query::All, pool);
+                        SahConstants::SCORING.measured_cost(&all, n)
+                    }),
+                    mismatches: measure::mismatches(&reference, &b.accel, &set.rays[..verified]),
+                    verified: verified as u64,
+                    bytes: b.info.bytes,
+                    sah_cost: b.info.sah_cost,
+                    isa: crate::record::isa_column(b.info.isa),
+                    parallel_build: b.info.parallel_build,
+                }
+            })
+            .collect()
     }
 
     fn add(&mut self, m: UnitBlock) -> Result<()> {
+        if m.passes.is_empty() && m.build_ms.is_empty() {
+            return Ok(());
+        }
         let n = self.configs.len();
         anyhow::ensure!(
-            m.build_ms.len() == n && m.passes.len() == self.kinds.len(),
+            m.build_ms.len() == n
+                && m.passes.len() == self.kinds.len()
+                && (m.counted.is_empty() || m.counted.len() == self.kinds.len()),
             "a timing block does not match the plan of {}",
             self.scene
         );
@@ -350,63 +466,36 @@ impl Unit<'_> {
                 self.passes[s][i].push(p);
             }
         }
+        if !m.counted.is_empty() {
+            anyhow::ensure!(
+                m.counted.iter().all(|c| c.len() == n),
+                "a timing block does not match the plan of {}",
+                self.scene
+            );
+            self.counted = m.counted;
+        }
         Ok(())
     }
 
     fn finish(&mut self, scene: &Scene) -> Result<()> {
-        self.ensure_sets(scene)?;
-        let exp = self.exp;
-        let pool = measure::pool(self.threads)?;
-        let blocks = self.build_ms.first().map_or(0, Vec::len);
-        let mut built = build_round(
-            &self.configs,
-            &scene.prims,
-            blocks,
-            &mut self.build_ms,
-            &pool,
-        )?;
-        for round in blocks + 1..timing::MIN_REPEATS {
-            let spent: f64 = self.build_ms.iter().flatten().sum::<f64>() / 1e3;
-            if spent >= exp.cell_seconds {
-                break;
-            }
-            drop(built);
-            built = build_round(
-                &self.configs,
-                &scene.prims,
-                round,
-                &mut self.build_ms,
-                &pool,
-            )?;
-        }
-        let naive = Built::naive(&scene.prims);
-        self.rows = self
-            .sets
-            .iter()
-            .enumerate()
-            .map(|(s, set)| {
-                let verified = measure::naive_sample(
-                    scene.prims.len(),
-                    set.rays.len(),
-                    measure::NAIVE_TEST_BUDGET,
-                );
-                let reference: Vec<Answers> = set.rays[..verified]
-                    .iter()
-                    .map(|r| Answers::of(&naive.accel, r))
-                    .collect();
-                self.cell_rows(scene, set, &reference, &self.passes[s], &built, &pool)
-            })
+        anyhow::ensure!(
+            self.counted.len() == self.kinds.len(),
+            "the first timing block of {} counted nothing",
+            self.scene
+        );
+        self.rows = (0..self.kinds.len())
+            .map(|s| self.cell_rows(scene, self.kinds[s], &self.counted[s], &self.passes[s]))
             .collect::<Result<_>>()?;
         Ok(())
     }
 
-    /// The estimated cost of the unit over a scene of `prims` primitives: every process
-    /// builds the structures (and the BVH that finds primary hits for the ray sets), each
-    /// block times every ray kind, and the run's own process counts every structure once
-    /// and checks its answers (closest, any and all hits) against naive's.
+    /// The estimated cost of the unit over a scene of `prims` primitives: every block's
+    /// process builds the structures (and the BVH that finds primary hits for the ray
+    /// sets) and times every ray kind, and block 0 counts every structure once and checks
+    /// its answers (closest, any and all hits) against naive's.
     fn cost(&self, prims: usize) -> u128 {
         let exp = self.exp;
-        let processes = (timing::BLOCKS + 1) as u128;
+        let processes = exp.blocks as u128;
         let finder = AccelConfig::parse("bvh").map_or(0, |bvh| cost::build(&bvh, prims));
         let builds: u128 = self.configs.iter().map(|c| cost::build(c, prims)).sum();
         let round: u128 = self
@@ -414,13 +503,14 @@ impl Unit<'_> {
             .iter()
             .map(|c| {
                 let timed = self.timed_len(c, prims, exp.rays);
-                let laps = laps(timed, exp.rays) as usize;
+                let laps = laps(timed, exp.rays, exp.pass_rays) as usize;
                 cost::trace(c, prims, timed * laps, self.threads)
             })
             .sum();
         // The counted pass traces what was timed (naive, its prefix); the check asks the
         // three queries of every verified ray, as naive's reference answers do.
-        let verified = measure::naive_sample(prims, exp.rays, measure::NAIVE_TEST_BUDGET);
+        let verified =
+            measure::naive_sample(prims, exp.rays, measure::verify_budget(exp.naive_tests));
         let counted_and_checked: u128 = self
             .configs
             .iter()
@@ -431,7 +521,7 @@ impl Unit<'_> {
             })
             .sum();
         let reference = cost::naive_tests(3 * verified as u128 * prims as u128);
-        let per_kind = timing::BLOCKS as u128 * cost::timed(&block_schedule(exp), round)
+        let per_kind = exp.blocks as u128 * cost::timed(&block_schedule(exp), round)
             + counted_and_checked
             + reference;
         processes * (builds + finder) + self.kinds.len() as u128 * per_kind
@@ -458,81 +548,56 @@ impl Unit<'_> {
     }
 
     /// One row per structure of a finished cell: timings and ratios over all blocks,
-    /// counts from one counted pass, mismatches against naive.
+    /// with what block 0 counted.
     fn cell_rows(
         &self,
         scene: &Scene,
-        set: &RaySet,
-        reference: &[Answers],
+        kind: RayKind,
+        counted: &[Counted],
         passes: &[Vec<Vec<Pass>>],
-        built: &[Built<'_>],
-        pool: &rayon::ThreadPool,
     ) -> Result<Vec<Record>> {
-        let seed = self.seed;
         let exp = self.exp;
-        let query = query_for(set.kind);
-        let timed = self.timed(scene, set);
         let rel = AccelConfig::parse(&exp.rel_to)?.label();
         let rel_index = self.configs.iter().position(|c| c.label() == rel);
         let mut cell = Vec::new();
-        for (i, config) in self.configs.iter().enumerate() {
-            let b = &built[i];
-            let rays = timed[i];
+        for (i, (config, c)) in self.configs.iter().zip(counted).enumerate() {
             let wall = timing::wall(&passes[i]);
             let ratio = rel_index.and_then(|r| {
                 timing::paired(
                     &passes[i],
-                    rays.len() as f64,
+                    c.timed as f64,
                     &passes[r],
-                    timed[r].len() as f64,
+                    counted[r].timed as f64,
                 )
             });
-            let counters = measure::count(&b.accel, rays, query, pool);
-            let n = rays.len().max(1) as f64;
-            // Structures that cannot count something report it as empty, never as 0.
-            let counted = b.accel.counted();
-            let nodes = counted.nodes_visited(&counters);
-            let boxes = counted.boxes_tested(&counters);
-            let prims = counted.prims_tested(&counters);
+            let n = c.timed.max(1) as f64;
             let mut row = Record {
                 experiment: exp.kind.name().into(),
                 scene: scene.name.clone(),
                 prims: scene.prims.len() as u64,
                 accel: config.name().into(),
                 params: config.params_string(),
-                ray_kind: set.kind.name().into(),
-                rays: set.rays.len() as u64,
-                sample: (rays.len() < set.rays.len()).then_some(rays.len() as u64),
+                ray_kind: kind.name().into(),
+                rays: c.rays,
+                sample: (c.timed < c.rays).then_some(c.timed),
                 threads: self.threads as u32,
                 variant: config.params_string(),
                 mrays_per_s: wall
                     .filter(|w| w.median > 0.0)
-                    .map(|w| rays.len() as f64 / (w.median * 1e3)),
-                nodes_per_ray: nodes.map(|c| c as f64 / n),
-                boxes_per_ray: boxes.map(|c| c as f64 / n),
-                prims_per_ray: prims.map(|c| c as f64 / n),
-                mem_bytes: Some(b.info.bytes),
-                bytes_per_prim: crate::record::per_prim(b.info.bytes, scene.prims.len() as u64),
-                sah_cost: b.info.sah_cost,
-                isa: crate::record::isa_column(b.info.isa),
-                parallel_build: Some(b.info.parallel_build),
-                // Only where both terms were counted: a missing count is not a zero.
-                measured_cost: (boxes.is_some() && prims.is_some())
-                    .then(|| SahConstants::SCORING.measured_cost(&counters, rays.len() as u64)),
-                measured_cost_all: (exp.kind == Kind::SahVsMeasured
-                    && boxes.is_some()
-                    && prims.is_some())
-                .then(|| {
-                    let all = measure::count(&b.accel, rays, measure::Query::All, pool);
-                    SahConstants::SCORING.measured_cost(&all, rays.len() as u64)
-                }),
-                mismatches: Some(measure::mismatches(
-                    reference,
-                    &b.accel,
-                    &set.rays[..reference.len()],
-                )),
-                verified: Some(reference.len() as u64),
-                seed,
+                    .map(|w| c.timed as f64 / (w.median * 1e3)),
+                nodes_per_ray: c.nodes.map(|x| x as f64 / n),
+                boxes_per_ray: c.boxes.map(|x| x as f64 / n),
+                prims_per_ray: c.prims.map(|x| x as f64 / n),
+                mem_bytes: Some(c.bytes),
+                bytes_per_prim: crate::record::per_prim(c.bytes, scene.prims.len() as u64),
+                sah_cost: c.sah_cost,
+                isa: c.isa.clone(),
+                parallel_build: Some(c.parallel_build),
+                measured_cost: c.measured_cost,
+                measured_cost_all: c.measured_cost_all,
+                mismatches: Some(c.mismatches),
+                verified: Some(c.verified),
+                seed: self.seed,
                 ..Record::default()
             };
             row.set_build(&self.build_ms[i]);
@@ -540,7 +605,7 @@ impl Unit<'_> {
             row.set_rel(&rel, ratio);
             cell.push(row);
         }
-        let per: Vec<f64> = timed.iter().map(|r| r.len() as f64).collect();
+        let per: Vec<f64> = counted.iter().map(|c| c.timed as f64).collect();
         rank(&mut cell, passes, &per);
         Ok(cell)
     }

@@ -147,7 +147,7 @@ impl Interval {
 }
 
 /// Blocks a cell of `raylab run` is timed in, each in a process of its own (see the
-/// module notes). Five is where Student's t quantile for the blocks' spread (2.78) stops
+/// module notes), unless its experiment says otherwise (`blocks`). Five is where Student's t quantile for the blocks' spread (2.78) stops
 /// dominating the interval; three would make it 4.30.
 pub const BLOCKS: usize = 5;
 
@@ -212,16 +212,16 @@ fn order_rank(n: usize) -> usize {
     }
 }
 
-/// Rays a timed pass traces at least: a smaller set is traced [`laps_for`] times per
-/// pass. A pass of a few hundred rays lasts tens of microseconds, where what the previous
+/// Rays a timed pass traces at least, unless an experiment says otherwise (its
+/// `pass_rays`): a smaller set is traced [`laps_for`] times per pass. A pass of a few hundred rays lasts tens of microseconds, where what the previous
 /// structure left in the caches and branch predictors decides the time. The lap count
 /// follows from the set's size alone, never from a timing, so two runs time the same
 /// work.
 pub const MIN_PASS_RAYS: usize = 20_000;
 
-/// How many times a pass traces a set of `rays` rays to reach [`MIN_PASS_RAYS`].
-pub fn laps_for(rays: usize) -> u32 {
-    MIN_PASS_RAYS.div_ceil(rays.max(1)).min(10_000) as u32
+/// How many times a pass traces a set of `rays` rays to reach `pass_rays`.
+pub fn laps_for(rays: usize, pass_rays: usize) -> u32 {
+    pass_rays.div_ceil(rays.max(1)).min(10_000) as u32
 }
 
 /// Rounds never exceeded unless an experiment asks for more repeats: past it the interval
@@ -415,11 +415,12 @@ mod tests {
 
     #[test]
     fn small_sets_are_traced_in_laps_fixed_by_their_size() {
-        assert_eq!(laps_for(MIN_PASS_RAYS), 1);
-        assert_eq!(laps_for(100_000), 1);
-        assert_eq!(laps_for(1000), 20);
-        assert_eq!(laps_for(3000), 7);
-        assert_eq!(laps_for(0), 10_000);
+        assert_eq!(laps_for(MIN_PASS_RAYS, MIN_PASS_RAYS), 1);
+        assert_eq!(laps_for(100_000, MIN_PASS_RAYS), 1);
+        assert_eq!(laps_for(1000, MIN_PASS_RAYS), 20);
+        assert_eq!(laps_for(3000, MIN_PASS_RAYS), 7);
+        assert_eq!(laps_for(1000, 2000), 2);
+        assert_eq!(laps_for(0, MIN_PASS_RAYS), 10_000);
         assert_eq!(ms(8.0).per_lap(4), ms(2.0));
     }
 
