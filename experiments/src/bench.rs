@@ -421,7 +421,7 @@ fn records(rows: &[Row], scene: &Scene, kind: &str, args: &BenchArgs, commit: &s
                 host: host.clone(),
                 ..Record::default()
             };
-            row.set_build(&r.builds);
+            row.set_build(std::slice::from_ref(&r.builds));
             row.set_trace(std::slice::from_ref(&r.passes));
             if let Some((label, ratio)) = &r.rel {
                 row.set_rel(label, Some(*ratio));

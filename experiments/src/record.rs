@@ -179,9 +179,10 @@ impl Record {
         self.unstable = wall.map(|w| w.unstable());
     }
 
-    /// Fills the build columns from the build times, in milliseconds.
-    pub fn set_build(&mut self, ms: &[f64]) {
-        let build = Interval::of(ms);
+    /// Fills the build columns from the build times in milliseconds, by block (process):
+    /// the interval is taken over the blocks, as the traces' is.
+    pub fn set_build(&mut self, blocks: &[Vec<f64>]) {
+        let build = Interval::of_blocks(blocks);
         self.build_ms = build.map(|b| b.median);
         self.build_repeats = build.map(|b| b.n as u64);
         self.build_ms_ci_lo = build.map(|b| b.lo);

@@ -236,12 +236,21 @@ pub fn render(p: &Provenance, sections: &[Section], elapsed: Duration) -> String
     let _ = writeln!(
         out,
         "Measured on {}, {}, {} build, commit `{}`, in {:.0} s. Every structure's answers were compared with the naive structure's before its speed was recorded (the `mismatches` column).\n\n\
-         **How to read the timings.** Every structure cell (scene × ray kind × threads) is timed in 5 blocks, each in a process of its own, because processes disagree by more than the passes within one do. Within a block the structures are timed round robin after one warm-up pass each, repeat r of every structure before repeat r + 1 of any, the order rotated each round, at least 3 rounds. Tables use the wall clock (what a user waits for; the CSV has the tracing threads' CPU time beside it, which is lower where the machine took the core away). A timing's 95% interval is Student's t interval of the mean of the block medians, widened to contain the order-statistic interval of all passes (Kalibera and Jones 2013); build intervals are order-statistic intervals (the range for fewer than 6 builds); a `*` marks a timing whose interval is wider than ±5%. The **ratio** is a structure's time per ray divided by the reference's in the same round, its median over all rounds, with the same interval over blocks: on a shared machine it is the figure that survives drift, so compare structures by it. A cell that two experiments measure (same scene, ray kind, rays, threads, repeats and structures) is measured once and shown in both. Counts come from a separate counted pass and are exact.\n",
+         **How to read the timings.** Every structure cell (scene × ray kind × threads) is timed in {} blocks, each in a process of its own, because processes disagree by more than the passes within one do. Within a block the structures are timed round robin after one warm-up pass each, repeat r of every structure before repeat r + 1 of any, the order rotated each round, at least 3 rounds. Tables use the wall clock (what a user waits for; the CSV has the tracing threads' CPU time beside it, which is lower where the machine took the core away). A timing's 95% interval is Student's t interval of the mean of the block medians, widened to contain the order-statistic interval of all passes (Kalibera and Jones 2013); builds are timed once per block, with the same interval over blocks; a `*` marks a timing whose interval is wider than ±5%. The **ratio** is a structure's time per ray divided by the reference's in the same round, its median over all rounds, with the same interval over blocks: on a shared machine it is the figure that survives drift, so compare structures by it. A cell that two experiments measure (same scene, ray kind, rays, threads, repeats and structures) is measured once and shown in both. Counts come from a separate counted pass and are exact.\n",
         machines(p),
         measured.rustc,
         measured.profile,
         measured.commit,
-        elapsed.as_secs_f64()
+        elapsed.as_secs_f64(),
+        if p.spec.quick {
+            format!(
+                "{} (`--quick`; {} in a full run)",
+                crate::spec::QUICK_BLOCKS,
+                crate::timing::BLOCKS
+            )
+        } else {
+            format!("{} (unless the spec sets `blocks`)", crate::timing::BLOCKS)
+        },
     );
     if p.hosts.len() > 1 {
         let _ = writeln!(

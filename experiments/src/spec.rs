@@ -12,7 +12,7 @@ use crate::args::{MAX_RAYS, MAX_REPEATS};
 
 /// Timing processes per cell of a `--quick` run: with 3, the interval over them uses
 /// Student's t of 2 degrees of freedom (4.30), where 5 give 2.78.
-const QUICK_BLOCKS: usize = 3;
+pub const QUICK_BLOCKS: usize = 3;
 
 /// The most timing processes an experiment may ask for.
 const MAX_BLOCKS: usize = 100;

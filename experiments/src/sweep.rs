@@ -600,7 +600,9 @@ impl Unit<'_> {
                 seed: self.seed,
                 ..Record::default()
             };
-            row.set_build(&self.build_ms[i]);
+            // One build per block, each in a process of its own.
+            let builds: Vec<Vec<f64>> = self.build_ms[i].iter().map(|&ms| vec![ms]).collect();
+            row.set_build(&builds);
             row.set_trace(&passes[i]);
             row.set_rel(&rel, ratio);
             cell.push(row);

@@ -8,7 +8,7 @@
 //!   e.g. `kd-sah:ci=5,empty_bonus=0.2`), then the configs ranked by summed time per ray,
 //!   to check the defaults by measurement.
 //!
-//! `cargo run --release -p raylab-tests --example kd_bench -- rules`
+//! `cargo run --release -p raylab-tests --features tools --example kd_bench -- rules`
 //!
 //! Times are the thread's CPU time (`/proc/thread-self/schedstat`; on a shared machine
 //! wall time counts other people's work), the fastest of three rounds that interleave the

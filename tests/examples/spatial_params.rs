@@ -4,7 +4,7 @@
 //! Every structure's answers are first checked against the naive structure on a sample.
 //!
 //! ```text
-//! cargo run --release -p raylab-tests --example spatial_params -- \
+//! cargo run --release -p raylab-tests --features tools --example spatial_params -- \
 //!     [--accel LIST] [--scenes LIST] [--rays N] [--check N] [--passes N]
 //! ```
 //! `--accel` takes the CLI form (`grid:lambda=1,grid:lambda=2,octree:leaf=4`); `--scenes`

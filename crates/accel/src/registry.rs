@@ -145,7 +145,8 @@ impl Registry {
         }
     }
 
-    /// Parses a comma-separated list such as `naive,kd-sah:ct=1,ci=1.5,grid`, or `all`.
+    /// Parses a comma-separated list such as `naive,kd-sah:ct=1,ci=1.5,grid`; `all` stands
+    /// for [`Registry::all`] and `every` for [`Registry::every`].
     /// A piece with `=` and no `:` continues the previous structure's parameters.
     pub fn parse_list(&self, text: &str) -> Result<Vec<AccelConfig>, ConfigError> {
         let mut specs: Vec<String> = Vec::new();
@@ -165,6 +166,8 @@ impl Registry {
         for spec in specs {
             if spec == "all" {
                 out.extend(self.all());
+            } else if spec == "every" {
+                out.extend(self.every());
             } else {
                 out.push(self.parse(&spec)?);
             }
@@ -179,6 +182,20 @@ impl Registry {
             .filter(|e| e.in_all)
             .map(|e| AccelConfig::from_params(*e, "").expect("registered defaults parse"))
             .collect()
+    }
+
+    /// Every entry with its defaults: [`Registry::all`], then the structures that answer
+    /// with kernels of their own (Embree, when built with its feature), which a
+    /// comparison of speed includes and the conformance suite cannot.
+    pub fn every(&self) -> Vec<AccelConfig> {
+        let mut out = self.all();
+        out.extend(
+            self.entries
+                .iter()
+                .filter(|e| !e.in_all)
+                .map(|e| AccelConfig::from_params(*e, "").expect("registered defaults parse")),
+        );
+        out
     }
 
     /// [`Registry::all`] and, after it, every entry's alternative [`Entry::forms`]: what
@@ -563,6 +580,16 @@ mod tests {
         assert_eq!(AccelConfig::parse("naive").unwrap(), AccelConfig::naive());
         assert_eq!(AccelConfig::parse_list("all").unwrap(), AccelConfig::all());
         assert_eq!(AccelConfig::parse_list("naive, naive").unwrap().len(), 2);
+        let every: Vec<_> = AccelConfig::parse_list("every")
+            .unwrap()
+            .iter()
+            .map(|c| c.name())
+            .collect();
+        let mut want: Vec<_> = AccelConfig::all().iter().map(|c| c.name()).collect();
+        if cfg!(feature = "embree") {
+            want.push("embree");
+        }
+        assert_eq!(every, want);
         let names: Vec<_> = AccelConfig::all().iter().map(|c| c.name()).collect();
         assert_eq!(
             names,

@@ -26,7 +26,7 @@ pub use build::resolution;
 /// example (one thread):
 ///
 /// ```text
-/// cargo run --release -p raylab-tests --example spatial_params -- --accel \
+/// cargo run --release -p raylab-tests --features tools --example spatial_params -- --accel \
 ///     grid:lambda=0.5,grid:lambda=1,grid:lambda=2,grid:lambda=4,grid:lambda=8,grid:lambda=16
 /// ```
 ///

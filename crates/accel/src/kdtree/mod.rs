@@ -75,8 +75,8 @@ pub struct SahCosts {
 
 impl SahCosts {
     /// Defaults, chosen by measurement on `builtin:soup?n=100000` with the `kd_bench`
-    /// example (`cargo run --release -p raylab-tests --example kd_bench -- sweep
-    /// 'builtin:soup?n=100000' kd-sah:ci=0.5 kd-sah:ci=0.8 ...`, which ranks the configs
+    /// example (`cargo run --release -p raylab-tests --features tools --example kd_bench
+    /// -- sweep 'builtin:soup?n=100000' kd-sah:ci=0.5 kd-sah:ci=0.8 ...`, which ranks the configs
     /// by time per ray); the default suite's `params` experiment repeats a few of them
     /// (`results/default/params.csv`, `params-kd-sah.png`):
     /// - `ci/ct = 0.8`: a least-squares fit of traced CPU time per ray on node visits and
@@ -107,7 +107,8 @@ impl KdLimits {
     /// to 4 primitives (pbrt-v4's BVH leaf size), which among leaf sizes 1, 2, 4 and 8 on
     /// `builtin:soup?n=100000` was the best of both rules by nodes + 0.8 · primitive tests
     /// per ray and close to the fastest of each (`cargo run --release -p raylab-tests
-    /// --example kd_bench -- sweep 'builtin:soup?n=100000' kd-median:leaf=1 ...`).
+    /// --features tools --example kd_bench -- sweep 'builtin:soup?n=100000'
+    /// kd-median:leaf=1 ...`).
     pub const DEFAULT: Self = Self {
         max_depth: None,
         leaf: 4,

@@ -19,7 +19,7 @@ use std::time::Duration;
 /// Default depth limit, chosen with the `spatial_params` example:
 ///
 /// ```text
-/// cargo run --release -p raylab-tests --example spatial_params -- --accel \
+/// cargo run --release -p raylab-tests --features tools --example spatial_params -- --accel \
 ///     octree:max_depth=8,octree:max_depth=10,octree:max_depth=12,octree:max_depth=16
 /// ```
 ///

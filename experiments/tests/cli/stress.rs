@@ -1,6 +1,6 @@
 //! `raylab stress`: the quick suite end to end.
 
-mod common;
+use crate::common;
 
 use common::{bad_input, raylab, stderr, stdout};
 use raylab_accel::AccelConfig;

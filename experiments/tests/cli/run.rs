@@ -1,6 +1,6 @@
 //! `raylab run` of a suite spec, and `raylab plot` redrawing its charts.
 
-mod common;
+use crate::common;
 
 use common::{bad_input, raylab, stderr, write};
 use raylab_accel::AccelConfig;

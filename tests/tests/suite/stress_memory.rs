@@ -7,7 +7,8 @@
 use raylab_accel::AccelConfig;
 use raylab_stress::{self as stress, BUILD_BYTES_PER_PRIM, Budget, ProbeCommand};
 
-const NAME: &str = "builds_stay_within_the_memory_bound_and_answer_as_naive";
+// The full name in the one test binary, module path included, for `--exact`.
+const NAME: &str = "stress_memory::builds_stay_within_the_memory_bound_and_answer_as_naive";
 
 #[test]
 fn builds_stay_within_the_memory_bound_and_answer_as_naive() {

@@ -1,6 +1,6 @@
 //! `raylab scenes` and `raylab gen`, and scene files given where a scene is named.
 
-mod common;
+use crate::common;
 
 use common::{bad_input, raylab, stderr, stdout, write};
 

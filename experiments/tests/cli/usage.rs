@@ -1,6 +1,6 @@
 //! Usage errors of every command: one line, exit code 2.
 
-mod common;
+use crate::common;
 
 use common::{bad_input, raylab, stdout};
 

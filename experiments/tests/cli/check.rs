@@ -1,6 +1,6 @@
 //! `raylab check`: every structure against naive, its table and its CSV, and its errors.
 
-mod common;
+use crate::common;
 
 use common::{bad_input, raylab, stderr, stdout};
 use raylab_accel::AccelConfig;

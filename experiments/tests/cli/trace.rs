@@ -1,7 +1,7 @@
 //! `raylab trace`: hits of a rays file, its ray intervals, and the rays files it refuses
 //! without leaving output behind.
 
-mod common;
+use crate::common;
 
 use common::{bad_input, raylab, stderr, stdout, write};
 use raylab_accel::AccelConfig;

@@ -1,7 +1,7 @@
 //! `raylab run --shard K/N` and `raylab merge`: three shards of a spec, merged, hold the
 //! rows one run of the spec writes; the merge refuses parts that do not make one run.
 
-mod common;
+use crate::common;
 
 use common::{bad_input, csv_rows, raylab, stderr, write};
 use std::path::{Path, PathBuf};

@@ -1,6 +1,6 @@
 //! `raylab render`: the picture, the heat map, the summary, and the options' effects.
 
-mod common;
+use crate::common;
 
 use common::{bad_input, raylab, stderr, stdout, write};
 use std::path::Path;

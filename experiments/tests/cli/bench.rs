@@ -1,6 +1,6 @@
 //! `raylab bench`: one results row per structure, its run.json, and its errors.
 
-mod common;
+use crate::common;
 
 use common::{bad_input, csv_rows, raylab, stderr, stdout, write};
 
