@@ -305,6 +305,7 @@ pub struct Scaling {
 /// Every row of a thread-scaling experiment beside its one-thread row.
 pub fn scalings(rows: &[Record]) -> Vec<Scaling> {
     let name_of = crate::plot::short_labels(rows);
+    let naive = raylab_accel::AccelConfig::naive().name();
     let key = |r: &Record| (r.scene.clone(), structure(r), r.ray_kind.clone());
     let ones: BTreeMap<_, &Record> = rows
         .iter()
@@ -320,7 +321,12 @@ pub fn scalings(rows: &[Record]) -> Vec<Scaling> {
                 structure: name_of(r),
                 kind: r.ray_kind.clone(),
                 threads: r.threads,
-                build: Some(one.build_ms? / r.build_ms?).filter(|x| x.is_finite()),
+                // The naive structure builds nothing: a ratio of two empty builds is
+                // no speed-up.
+                build: (r.accel != naive)
+                    .then(|| Some(one.build_ms? / r.build_ms?))
+                    .flatten()
+                    .filter(|x| x.is_finite()),
                 trace: Some(per_ray_ms(one)?.0 / per_ray_ms(r)?.0).filter(|x| x.is_finite()),
                 parallel_build: r.parallel_build,
             })
@@ -476,6 +482,36 @@ mod tests {
         assert!(pearson(&xs, &cubed).unwrap() < 0.9);
         assert!((spearman(&xs, &cubed).unwrap() - 1.0).abs() < 1e-12);
         assert_eq!(ranks(&[5.0, 1.0, 5.0, 3.0]), vec![3.5, 1.0, 3.5, 2.0]);
+    }
+
+    #[test]
+    fn thread_speed_ups_are_over_the_one_thread_row_and_naive_has_no_build_speed_up() {
+        let row = |accel: &str, threads: u32, build: f64, trace: f64| Record {
+            scene: "builtin:teapot".into(),
+            accel: accel.into(),
+            ray_kind: "primary".into(),
+            rays: 1000,
+            threads,
+            build_ms: Some(build),
+            trace_ms_median: Some(trace),
+            trace_ms_ci_lo: Some(trace),
+            trace_ms_ci_hi: Some(trace),
+            ..Record::default()
+        };
+        let rows = [
+            row("naive", 1, 3e-4, 50.0),
+            row("naive", 2, 5e-4, 26.0),
+            row("bvh", 1, 30.0, 4.0),
+            row("bvh", 2, 20.0, 2.5),
+        ];
+        let s = scalings(&rows);
+        let two: Vec<&Scaling> = s.iter().filter(|x| x.threads == 2).collect();
+        assert_eq!(two.len(), 2);
+        assert_eq!(two[0].build, None);
+        assert!((two[0].trace.unwrap() - 50.0 / 26.0).abs() < 1e-12);
+        assert!((two[1].build.unwrap() - 1.5).abs() < 1e-12);
+        assert!((two[1].trace.unwrap() - 1.6).abs() < 1e-12);
+        assert!(threads_table(&rows).contains("| naive | primary | 2 |  |  |"));
     }
 
     #[test]
