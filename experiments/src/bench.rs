@@ -15,7 +15,6 @@ use crate::provenance::git_commit;
 use crate::record::{Record, to_csv};
 use crate::timing::{self, Interval, Pass, Schedule};
 use anyhow::{Context, Result};
-use raylab_accel::verify::differs;
 use raylab_accel::{AccelConfig, Accelerator, Answers, AnyAccel, BuildInfo, Built, SahConstants};
 use raylab_geom::Ray;
 use raylab_scene::{RayKind, Scene, generate_rays};
@@ -177,11 +176,7 @@ pub fn run(args: &BenchArgs) -> Result<u64> {
     };
     anyhow::ensure!(!rays.is_empty(), "no rays to time");
     let verified = verified_count(rays.len(), scene.prims.len());
-    let naive = Built::naive(&scene.prims);
-    let reference: Vec<Answers> = rays[..verified]
-        .iter()
-        .map(|r| Answers::of(&naive.accel, r))
-        .collect();
+    let reference = measure::reference(&scene.prims, &rays[..verified]);
 
     let query = measure::query_for(kind);
     // Per structure: its builds and check, the warm-up and timed passes, the counted pass.
@@ -323,11 +318,7 @@ fn check<'p>(
             builds.push(ms(built.info.build_time));
         }
     }
-    let mismatches = rays
-        .iter()
-        .zip(reference)
-        .filter(|(r, want)| differs(&built.accel, r, want))
-        .count() as u64;
+    let mismatches = measure::mismatches(reference, &built.accel, &rays[..reference.len()]);
     // Naive itself is timed on the verified sample only: that is what was affordable.
     let timed = if config.is_naive() {
         &rays[..reference.len()]

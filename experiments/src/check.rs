@@ -9,10 +9,8 @@ use crate::output::{AtomicFile, STDOUT, create_parent_dirs};
 use crate::record::significant;
 use anyhow::{Context, Result, anyhow, bail};
 use indicatif::ProgressBar;
-use raylab_accel::verify::differs;
-use raylab_accel::{AccelConfig, Accelerator, Answers, AnyAccel, Built, Counted, Counters};
+use raylab_accel::{AccelConfig, Accelerator, AnyAccel, Built, Counted, Counters};
 use raylab_scene::{RayKind, Scene, generate_rays};
-use rayon::prelude::*;
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -213,18 +211,10 @@ fn check_scene(
     for &kind in kinds {
         // One ray set per kind, shared by every structure.
         let rays = generate_rays(scene, &naive.accel, kind, count, seed);
-        let reference: Vec<Answers> = pool.install(|| {
-            rays.par_iter()
-                .map(|r| Answers::of(&naive.accel, r))
-                .collect()
-        });
+        let reference = pool.install(|| crate::measure::reference(&scene.prims, &rays));
         for b in &built {
-            let mismatches = pool.install(|| {
-                rays.par_iter()
-                    .zip(&reference)
-                    .filter(|(ray, want)| differs(&b.accel, ray, want))
-                    .count()
-            }) as u64;
+            let mismatches =
+                pool.install(|| crate::measure::mismatches(&reference, &b.accel, &rays));
             // Work is counted in a pass of its own, so the comparison above stays
             // uncounted; chunk totals are summed, the same for any thread count.
             let counters =

@@ -6,7 +6,7 @@
 use crate::timing::{self, Pass, Schedule};
 use raylab_accel::verify::differs;
 use raylab_accel::{Accelerator, Answers, AnyAccel, Counters, NoStats};
-use raylab_geom::Ray;
+use raylab_geom::{PrimitiveSet, Ray};
 use raylab_scene::RayKind;
 use rayon::prelude::*;
 use std::hint::black_box;
@@ -121,12 +121,22 @@ pub fn count<A: Accelerator>(
     })
 }
 
-/// Rays of `rays` whose answers (closest, any, all hits) differ from `reference`'s.
+/// Rays of `rays` whose answers (closest, any, all hits) differ from `reference`'s,
+/// checked on every core: it is not timed.
 pub fn mismatches(reference: &[Answers], accel: &AnyAccel<'_>, rays: &[Ray]) -> u64 {
-    rays.iter()
+    rays.par_iter()
         .zip(reference)
         .filter(|(r, want)| differs(accel, r, want))
         .count() as u64
+}
+
+/// Naive's answers (closest, any, all hits) to `rays`, the reference every structure is
+/// checked against, computed on every core: it is not timed.
+pub fn reference(prims: &PrimitiveSet, rays: &[Ray]) -> Vec<Answers> {
+    let naive = raylab_accel::Built::naive(prims);
+    rays.par_iter()
+        .map(|r| Answers::of(&naive.accel, r))
+        .collect()
 }
 
 /// The naive structure tests every primitive; above this many ray/primitive tests it is

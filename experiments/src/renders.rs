@@ -233,6 +233,7 @@ mod tests {
             threads: vec![1],
             blocks: 1,
             pass_rays: 1,
+            block_rounds: 1,
         };
         let rows = measure(&scene, &exp, 1, 1).unwrap();
         let variants: Vec<&str> = rows.iter().map(|r| r.variant.as_str()).collect();

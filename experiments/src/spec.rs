@@ -124,6 +124,11 @@ pub struct Experiment {
     /// that a pass outlasts what the previous structure left in caches and predictors.
     #[serde(default = "default_pass_rays")]
     pub pass_rays: usize,
+    /// Rounds each block times at least (structure experiments): 3 by default, so that
+    /// every block has a median and a range of its own; 1 or 2 leave the spread to the
+    /// blocks and the pooled passes, for specs too large to repeat more.
+    #[serde(default = "default_block_rounds")]
+    pub block_rounds: usize,
 }
 
 fn default_seed() -> u64 {
@@ -155,6 +160,9 @@ fn default_blocks() -> usize {
 }
 fn default_pass_rays() -> usize {
     crate::timing::MIN_PASS_RAYS
+}
+fn default_block_rounds() -> usize {
+    3
 }
 fn default_naive_tests() -> u64 {
     crate::measure::NAIVE_TIMED_TESTS
@@ -321,6 +329,12 @@ impl Spec {
             if e.blocks == 0 || e.blocks > MAX_BLOCKS {
                 bail!("{at}: blocks: {} is not in 1..={MAX_BLOCKS}", e.blocks);
             }
+            if e.block_rounds == 0 || e.block_rounds as u64 > MAX_REPEATS {
+                bail!(
+                    "{at}: block_rounds: {} is not in 1..={MAX_REPEATS}",
+                    e.block_rounds
+                );
+            }
             if e.pass_rays == 0 || e.pass_rays as u64 > MAX_RAYS {
                 bail!("{at}: pass_rays: {} is not in 1..={MAX_RAYS}", e.pass_rays);
             }
@@ -415,5 +429,12 @@ mod tests {
         let no_blocks = ok.replace("rays = 20000", "blocks = 0");
         let err = format!("{:#}", Spec::parse(&no_blocks, "f.toml").unwrap_err());
         assert!(err.contains("f.toml") && err.contains("blocks: 0"), "{err}");
+        assert_eq!((e.block_rounds, q.block_rounds), (3, 3));
+        let no_rounds = ok.replace("rays = 20000", "block_rounds = 0");
+        let err = format!("{:#}", Spec::parse(&no_rounds, "g.toml").unwrap_err());
+        assert!(
+            err.contains("g.toml") && err.contains("block_rounds: 0"),
+            "{err}"
+        );
     }
 }

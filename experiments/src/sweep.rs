@@ -28,6 +28,7 @@ use raylab_geom::{PrimitiveSet, Ray};
 use raylab_scene::{RayKind, Scene, generate_rays};
 use std::collections::HashMap;
 use std::hint::black_box;
+use std::rc::Rc;
 use std::time::Duration;
 
 /// The experiments that time structures on ray sets; the others time renders or kernels.
@@ -49,6 +50,7 @@ struct CellKey {
     all_hits: bool,
     blocks: usize,
     pass_rays: usize,
+    block_rounds: usize,
 }
 
 /// One experiment's structures on one scene and thread count, over the ray kinds it
@@ -126,6 +128,7 @@ impl<'e> Cells<'e> {
                             all_hits: exp.kind == Kind::SahVsMeasured,
                             blocks: exp.blocks,
                             pass_rays: exp.pass_rays,
+                            block_rounds: exp.block_rounds,
                         };
                         let source = *owner.entry(key).or_insert_with(|| {
                             unit.kinds.push(kind);
@@ -193,9 +196,10 @@ impl<'e> Cells<'e> {
         scenes: &HashMap<String, Scene>,
         block: usize,
     ) -> Result<Vec<UnitBlock>> {
+        let mut references = References::default();
         self.units
             .iter_mut()
-            .map(|unit| unit.time_block(&scenes[&unit.scene], block))
+            .map(|unit| unit.time_block(&scenes[&unit.scene], block, &mut references))
             .collect()
     }
 
@@ -261,12 +265,42 @@ pub fn slot_count(exp: &Experiment, seed: u64) -> usize {
     exp.scene_names(seed).len() * exp.threads.len() * exp.ray_kinds.len()
 }
 
+/// Naive's reference answers to the ray sets of one process's units, computed once for
+/// every unit that checks the same rays of the same scene (a scene's thread counts and
+/// the experiments that share its ray sets).
+#[derive(Default)]
+struct References {
+    sets: Vec<(String, Vec<Ray>, Rc<Vec<Answers>>)>,
+}
+
+impl References {
+    /// Naive's answers to the first `verified` rays of `set` over `scene`.
+    fn get(&mut self, scene: &Scene, set: &RaySet, verified: usize) -> Rc<Vec<Answers>> {
+        let rays = &set.rays[..verified];
+        if let Some((_, _, answers)) = self
+            .sets
+            .iter()
+            .find(|(name, cached, _)| *name == scene.name && cached.as_slice() == rays)
+        {
+            return Rc::clone(answers);
+        }
+        let answers = Rc::new(measure::reference(&scene.prims, rays));
+        self.sets
+            .push((scene.name.clone(), rays.to_vec(), Rc::clone(&answers)));
+        answers
+    }
+}
+
 /// How a block of a cell times each structure: its share of the cell's time cap and of
-/// the repeats, at least 3, so that every block has a median of its own.
+/// the repeats, at least the experiment's `block_rounds`.
 fn block_schedule(exp: &Experiment) -> Schedule {
     let blocks = exp.blocks;
     Schedule {
-        min_rounds: exp.repeats.max(timing::MIN_REPEATS).div_ceil(blocks).max(3),
+        min_rounds: exp
+            .repeats
+            .max(timing::MIN_REPEATS)
+            .div_ceil(blocks)
+            .max(exp.block_rounds),
         max_rounds: timing::MAX_ROUNDS.max(exp.repeats).div_ceil(blocks),
         cap: Duration::from_secs_f64(exp.cell_seconds / blocks as f64),
     }
@@ -307,8 +341,9 @@ struct Counted {
     prims: Option<u64>,
     measured_cost: Option<f64>,
     measured_cost_all: Option<f64>,
-    mismatches: u64,
-    verified: u64,
+    /// `None` for naive, which is the reference.
+    mismatches: Option<u64>,
+    verified: Option<u64>,
     bytes: u64,
     sah_cost: Option<f64>,
     /// The instruction set the traversal uses, as the CSV writes it.
@@ -339,7 +374,12 @@ impl Unit<'_> {
 
     /// Times block `block` of the unit (and in block 0 counts and checks, after the
     /// timing); past its experiment's blocks, measures nothing.
-    fn time_block(&mut self, scene: &Scene, block: usize) -> Result<UnitBlock> {
+    fn time_block(
+        &mut self,
+        scene: &Scene,
+        block: usize,
+        references: &mut References,
+    ) -> Result<UnitBlock> {
         let exp = self.exp;
         let mut measured = UnitBlock {
             passes: Vec::new(),
@@ -375,38 +415,43 @@ impl Unit<'_> {
             measured.counted = self
                 .sets
                 .iter()
-                .map(|set| self.count(scene, set, &built, &pool))
+                .map(|set| {
+                    let reference = references.get(scene, set, self.verified(scene, set));
+                    self.count(scene, set, &built, &reference, &pool)
+                })
                 .collect();
         }
         Ok(measured)
     }
 
+    /// How many rays of `set` the verification budget affords naive's reference answers.
+    fn verified(&self, scene: &Scene, set: &RaySet) -> usize {
+        measure::naive_sample(
+            scene.prims.len(),
+            set.rays.len(),
+            measure::verify_budget(self.exp.naive_tests),
+        )
+    }
+
     /// Counts every structure's work on `set` and checks its answers (closest, any and
-    /// all hits) against naive's on the rays the verification budget affords.
+    /// all hits) against naive's `reference` answers to the set's first rays.
     fn count(
         &self,
         scene: &Scene,
         set: &RaySet,
         built: &[Built<'_>],
+        reference: &[Answers],
         pool: &rayon::ThreadPool,
     ) -> Vec<Counted> {
         let exp = self.exp;
-        let verified = measure::naive_sample(
-            scene.prims.len(),
-            set.rays.len(),
-            measure::verify_budget(exp.naive_tests),
-        );
-        let naive = Built::naive(&scene.prims);
-        let reference: Vec<Answers> = set.rays[..verified]
-            .iter()
-            .map(|r| Answers::of(&naive.accel, r))
-            .collect();
+        let verified = reference.len();
         let query = query_for(set.kind);
         let timed = self.timed(scene, set);
         built
             .iter()
             .zip(timed)
             .map(|(b, rays)| {
+                let is_reference = b.config.is_naive();
                 let counters = measure::count(&b.accel, rays, query, pool);
                 let counted = b.accel.counted();
                 let (boxes, prims) = (
@@ -427,8 +472,9 @@ impl Unit<'_> {
                         let all = measure::count(&b.accel, rays, measure::Query::All, pool);
                         SahConstants::SCORING.measured_cost(&all, n)
                     }),
-                    mismatches: measure::mismatches(&reference, &b.accel, &set.rays[..verified]),
-                    verified: verified as u64,
+                    mismatches: (!is_reference)
+                        .then(|| measure::mismatches(reference, &b.accel, &set.rays[..verified])),
+                    verified: (!is_reference).then_some(verified as u64),
                     bytes: b.info.bytes,
                     sah_cost: b.info.sah_cost,
                     isa: crate::record::isa_column(b.info.isa),
@@ -508,7 +554,8 @@ impl Unit<'_> {
             })
             .sum();
         // The counted pass traces what was timed (naive, its prefix); the check asks the
-        // three queries of every verified ray, as naive's reference answers do.
+        // three queries of every verified ray, as naive's reference answers do, of every
+        // structure but naive, the reference itself.
         let verified =
             measure::naive_sample(prims, exp.rays, measure::verify_budget(exp.naive_tests));
         let counted_and_checked: u128 = self
@@ -516,8 +563,12 @@ impl Unit<'_> {
             .iter()
             .map(|c| {
                 let counted = self.timed_len(c, prims, exp.rays);
-                cost::trace(c, prims, counted, self.threads)
-                    + 3 * cost::trace(c, prims, verified, 1)
+                let check = if c.is_naive() {
+                    0
+                } else {
+                    3 * cost::trace(c, prims, verified, 1)
+                };
+                cost::trace(c, prims, counted, self.threads) + check
             })
             .sum();
         let reference = cost::naive_tests(3 * verified as u128 * prims as u128);
@@ -595,8 +646,8 @@ impl Unit<'_> {
                 parallel_build: Some(c.parallel_build),
                 measured_cost: c.measured_cost,
                 measured_cost_all: c.measured_cost_all,
-                mismatches: Some(c.mismatches),
-                verified: Some(c.verified),
+                mismatches: c.mismatches,
+                verified: c.verified,
                 seed: self.seed,
                 ..Record::default()
             };
@@ -663,4 +714,28 @@ fn build_round<'p>(
         .into_iter()
         .map(|b| b.expect("every structure was built"))
         .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::spec::Spec;
+
+    fn experiment(keys: &str) -> Experiment {
+        let text = format!(
+            "suite = \"x\"\n[[experiment]]\nkind = \"scenes\"\nscenes = [\"builtin:spheres\"]\n{keys}"
+        );
+        Spec::parse(&text, "t.toml").unwrap().experiments.remove(0)
+    }
+
+    #[test]
+    fn blocks_share_the_repeats_and_time_at_least_their_rounds() {
+        let rounds = |keys: &str| block_schedule(&experiment(keys)).min_rounds;
+        // Five blocks share the six repeats of a 95% interval, but time three each.
+        assert_eq!(rounds(""), 3);
+        assert_eq!(rounds("blocks = 3\nblock_rounds = 2"), 2);
+        assert_eq!(rounds("blocks = 5\nblock_rounds = 1"), 2);
+        assert_eq!(rounds("blocks = 1\nblock_rounds = 1"), 6);
+        assert_eq!(rounds("blocks = 5\nblock_rounds = 1\nrepeats = 20"), 4);
+    }
 }
