@@ -216,6 +216,38 @@ fn machines(p: &Provenance) -> String {
     format!("{} in {} shards", list.join(" and "), p.parts.len())
 }
 
+/// How the run's structure cells were timed: blocks and the rounds each makes at least,
+/// per experiment where they differ.
+fn block_plan(sections: &[Section], quick: bool) -> String {
+    let mut plans: BTreeMap<(usize, usize), Vec<String>> = BTreeMap::new();
+    for s in sections {
+        let e = &s.experiment;
+        if crate::sweep::times_structures(e.kind) {
+            let rounds = crate::sweep::block_schedule(e).min_rounds;
+            plans.entry((e.blocks, rounds)).or_default().push(e.stem());
+        }
+    }
+    let plan =
+        |(blocks, rounds): (usize, usize)| format!("{blocks} blocks of at least {rounds} rounds");
+    let text = match plans.len() {
+        0 => plan((crate::timing::BLOCKS, crate::spec::BLOCK_ROUNDS)),
+        1 => plans.into_keys().map(plan).collect(),
+        _ => plans
+            .into_iter()
+            .map(|(k, names)| format!("{} ({})", plan(k), names.join(", ")))
+            .collect::<Vec<_>>()
+            .join(", "),
+    };
+    if quick {
+        format!(
+            "{text} (`--quick` takes at most {})",
+            crate::spec::QUICK_BLOCKS
+        )
+    } else {
+        text
+    }
+}
+
 /// Renders the whole report of a run (or a merged one) that took `elapsed`.
 pub fn render(p: &Provenance, sections: &[Section], elapsed: Duration) -> String {
     let mut out = format!("# raylab results: suite `{}`", p.spec.suite);
@@ -236,21 +268,13 @@ pub fn render(p: &Provenance, sections: &[Section], elapsed: Duration) -> String
     let _ = writeln!(
         out,
         "Measured on {}, {}, {} build, commit `{}`, in {:.0} s. Every structure's answers were compared with the naive structure's before its speed was recorded (the `mismatches` column).\n\n\
-         **How to read the timings.** Every structure cell (scene × ray kind × threads) is timed in {} blocks, each in a process of its own, because processes disagree by more than the passes within one do. Within a block the structures are timed round robin after one warm-up pass each, repeat r of every structure before repeat r + 1 of any, the order rotated each round, at least 3 rounds. Tables use the wall clock (what a user waits for; the CSV has the tracing threads' CPU time beside it, which is lower where the machine took the core away). A timing's 95% interval is Student's t interval of the mean of the block medians, widened to contain the order-statistic interval of all passes (Kalibera and Jones 2013); builds are timed once per block, with the same interval over blocks; a `*` marks a timing whose interval is wider than ±5%. The **ratio** is a structure's time per ray divided by the reference's in the same round, its median over all rounds, with the same interval over blocks: on a shared machine it is the figure that survives drift, so compare structures by it. A cell that two experiments measure (same scene, ray kind, rays, threads, repeats and structures) is measured once and shown in both. Counts come from a separate counted pass and are exact.\n",
+         **How to read the timings.** Every structure cell (scene × ray kind × threads) is timed in {}, each block in a process of its own, because processes disagree by more than the passes within one do. Within a block the structures are timed round robin after one warm-up pass each, repeat r of every structure before repeat r + 1 of any, the order rotated each round. Tables use the wall clock (what a user waits for; the CSV has the tracing threads' CPU time beside it, which is lower where the machine took the core away). A timing's 95% interval is Student's t interval of the mean of the block medians, widened to contain the order-statistic interval of all passes (Kalibera and Jones 2013); builds are timed once per block, with the same interval over blocks; a `*` marks a timing whose interval is wider than ±5%. The **ratio** is a structure's time per ray divided by the reference's in the same round, its median over all rounds, with the same interval over blocks: on a shared machine it is the figure that survives drift, so compare structures by it. A cell that two experiments measure (same scene, ray kind, rays, threads, repeats and structures) is measured once and shown in both. Counts come from a separate counted pass and are exact.\n",
         machines(p),
         measured.rustc,
         measured.profile,
         measured.commit,
         elapsed.as_secs_f64(),
-        if p.spec.quick {
-            format!(
-                "{} (`--quick`; {} in a full run)",
-                crate::spec::QUICK_BLOCKS,
-                crate::timing::BLOCKS
-            )
-        } else {
-            format!("{} (unless the spec sets `blocks`)", crate::timing::BLOCKS)
-        },
+        block_plan(sections, p.spec.quick),
     );
     if p.hosts.len() > 1 {
         let _ = writeln!(
@@ -363,5 +387,39 @@ mod tests {
         assert_eq!(lines[0], "| scene | rays | naive | bvh |");
         assert_eq!(lines[2], "| soup | primary |  | 30.00 |");
         assert_eq!(lines[3], "| soup | random | 0.010 | 12.50 |");
+    }
+
+    #[test]
+    fn the_block_plan_says_what_each_experiment_ran() {
+        let spec = crate::spec::Spec::parse(
+            "suite = \"x\"\n\
+             [[experiment]]\nkind = \"scenes\"\nscenes = [\"builtin:spheres\"]\n\
+             [[experiment]]\nkind = \"threads\"\nscenes = [\"builtin:spheres\"]\nblocks = 3\nblock_rounds = 2\n\
+             [[experiment]]\nkind = \"render-error\"\nscenes = [\"builtin:spheres\"]\n",
+            "x.toml",
+        )
+        .unwrap();
+        let sections: Vec<Section> = spec
+            .experiments
+            .into_iter()
+            .map(|experiment| Section {
+                experiment,
+                csv: PathBuf::new(),
+                rows: Vec::new(),
+                plots: Vec::new(),
+            })
+            .collect();
+        assert_eq!(
+            block_plan(&sections, false),
+            "3 blocks of at least 2 rounds (threads), 5 blocks of at least 3 rounds (scenes)"
+        );
+        assert_eq!(
+            block_plan(&sections[..1], true),
+            "5 blocks of at least 3 rounds (`--quick` takes at most 3)"
+        );
+        assert_eq!(
+            block_plan(&sections[2..], false),
+            "5 blocks of at least 3 rounds"
+        );
     }
 }

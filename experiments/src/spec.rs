@@ -161,8 +161,12 @@ fn default_blocks() -> usize {
 fn default_pass_rays() -> usize {
     crate::timing::MIN_PASS_RAYS
 }
+/// Rounds each timing block makes at least, unless an experiment says otherwise
+/// (`block_rounds`): three give every block a median and a range of its own.
+pub const BLOCK_ROUNDS: usize = 3;
+
 fn default_block_rounds() -> usize {
-    3
+    BLOCK_ROUNDS
 }
 fn default_naive_tests() -> u64 {
     crate::measure::NAIVE_TIMED_TESTS

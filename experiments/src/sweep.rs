@@ -293,7 +293,7 @@ impl References {
 
 /// How a block of a cell times each structure: its share of the cell's time cap and of
 /// the repeats, at least the experiment's `block_rounds`.
-fn block_schedule(exp: &Experiment) -> Schedule {
+pub fn block_schedule(exp: &Experiment) -> Schedule {
     let blocks = exp.blocks;
     Schedule {
         min_rounds: exp
