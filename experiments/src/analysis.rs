@@ -408,42 +408,85 @@ pub fn spearman(xs: &[f64], ys: &[f64]) -> Option<f64> {
     pearson(&ranks(xs), &ranks(ys))
 }
 
+/// The groups of structures an SAH correlation is taken over: all of them, each family
+/// (k-d trees, BVHs) and each parameter sweep of one structure, wherever a group holds
+/// three or more structures and is not the same set as a larger one.
+fn sah_groups<'r>(rows: &[&'r Record]) -> Vec<(String, Vec<&'r Record>)> {
+    let family = |accel: &str| {
+        if accel.starts_with("kd-") {
+            Some("k-d trees")
+        } else if accel.starts_with("bvh") || accel.starts_with("obvhs") || accel == "embree" {
+            Some("BVHs")
+        } else {
+            None
+        }
+    };
+    let mut groups: Vec<(String, Vec<&Record>)> = vec![("all".into(), rows.to_vec())];
+    let mut by_family: BTreeMap<&str, Vec<&Record>> = BTreeMap::new();
+    let mut by_structure: BTreeMap<&str, Vec<&Record>> = BTreeMap::new();
+    for &r in rows {
+        if let Some(f) = family(&r.accel) {
+            by_family.entry(f).or_default().push(r);
+        }
+        by_structure.entry(r.accel.as_str()).or_default().push(r);
+    }
+    for (name, members) in by_family.into_iter().chain(by_structure) {
+        // Groups nest (a sweep in its family, a family in all), so a group as large as
+        // one already listed and inside it is that group.
+        let listed = groups.iter().any(|(_, g)| {
+            g.len() == members.len()
+                && members
+                    .iter()
+                    .all(|m| g.iter().any(|x| std::ptr::eq(*x, *m)))
+        });
+        if members.len() >= 3 && !listed {
+            groups.push((name.to_owned(), members));
+        }
+    }
+    groups
+}
+
 /// The SAH table: per scene and ray kind (never pooled across scenes, where the
-/// cost's scale changes with the scene), Pearson's r and Spearman's ρ of the predicted
-/// SAH cost against the measured cost of closest-hit (or any-hit) queries, against the
-/// measured cost of all-hits queries, and against the time per ray.
+/// cost's scale changes with the scene) and per group of structures ([`sah_groups`]),
+/// Pearson's r and Spearman's ρ of the predicted SAH cost against the measured cost of
+/// closest-hit (or any-hit) queries, against the measured cost of all-hits queries, and
+/// against the time per ray.
 pub fn sah_table(rows: &[Record]) -> String {
-    let mut groups: BTreeMap<(String, String), Vec<&Record>> = BTreeMap::new();
+    let mut cells: BTreeMap<(String, String), Vec<&Record>> = BTreeMap::new();
     for r in rows.iter().filter(|r| r.sah_cost.is_some()) {
-        groups
+        cells
             .entry((r.scene.clone(), r.ray_kind.clone()))
             .or_default()
             .push(r);
     }
-    if groups.is_empty() {
+    if cells.is_empty() {
         return String::new();
     }
     let mut out = String::from(
-        "| scene | rays | structures | r, ρ: measured cost | r, ρ: all-hits cost | r, ρ: time per ray |\n|---|---|---:|---|---|---|\n",
+        "| scene | rays | structures | r, ρ: measured cost | r, ρ: all-hits cost | r, ρ: time per ray |\n|---|---|---|---|---|---|\n",
     );
-    for ((scene, kind), rs) in &groups {
-        let pair = |y: fn(&Record) -> Option<f64>| {
-            let (xs, ys): (Vec<f64>, Vec<f64>) =
-                rs.iter().filter_map(|r| Some((r.sah_cost?, y(r)?))).unzip();
-            match (pearson(&xs, &ys), spearman(&xs, &ys)) {
-                (Some(p), Some(s)) => format!("{p:.2}, {s:.2}"),
-                _ => "too few".into(),
-            }
-        };
-        let _ = writeln!(
-            out,
-            "| {} | {kind} | {} | {} | {} | {} |",
-            short_scene(scene),
-            rs.len(),
-            pair(|r| r.measured_cost),
-            pair(|r| r.measured_cost_all),
-            pair(|r| per_ray_ms(r).map(|t| t.0)),
-        );
+    for ((scene, kind), rs) in &cells {
+        for (group, members) in sah_groups(rs) {
+            let pair = |y: fn(&Record) -> Option<f64>| {
+                let (xs, ys): (Vec<f64>, Vec<f64>) = members
+                    .iter()
+                    .filter_map(|r| Some((r.sah_cost?, y(r)?)))
+                    .unzip();
+                match (pearson(&xs, &ys), spearman(&xs, &ys)) {
+                    (Some(p), Some(s)) => format!("{p:.2}, {s:.2}"),
+                    _ => "too few".into(),
+                }
+            };
+            let _ = writeln!(
+                out,
+                "| {} | {kind} | {group} ({}) | {} | {} | {} |",
+                short_scene(scene),
+                members.len(),
+                pair(|r| r.measured_cost),
+                pair(|r| r.measured_cost_all),
+                pair(|r| per_ray_ms(r).map(|t| t.0)),
+            );
+        }
     }
     out
 }
@@ -512,6 +555,44 @@ mod tests {
         assert!((two[1].build.unwrap() - 1.5).abs() < 1e-12);
         assert!((two[1].trace.unwrap() - 1.6).abs() < 1e-12);
         assert!(threads_table(&rows).contains("| naive | primary | 2 |  |  |"));
+    }
+
+    #[test]
+    fn sah_correlations_are_per_scene_over_all_structures_each_family_and_each_sweep() {
+        let row = |accel: &str, sah: f64, measured: f64| Record {
+            scene: "builtin:soup".into(),
+            accel: accel.into(),
+            ray_kind: "random".into(),
+            sah_cost: Some(sah),
+            measured_cost: Some(measured),
+            ..Record::default()
+        };
+        let rows = [
+            row("kd-sah", 1.0, 1.0),
+            row("kd-sah", 2.0, 2.0),
+            row("kd-sah", 3.0, 3.0),
+            row("kd-midpoint", 4.0, 5.0),
+            row("bvh", 1.0, 3.0),
+            row("bvh", 2.0, 2.0),
+            row("bvh", 3.0, 1.0),
+            row("octree", 2.0, 2.0),
+        ];
+        let table = sah_table(&rows);
+        let groups: Vec<&str> = table
+            .lines()
+            .skip(2)
+            .map(|l| l.split(" | ").nth(2).unwrap())
+            .collect();
+        // The BVH sweep is the whole BVH family here, and one octree is no group.
+        assert_eq!(
+            groups,
+            ["all (8)", "BVHs (3)", "k-d trees (4)", "kd-sah (3)"]
+        );
+        assert!(
+            table.contains("| BVHs (3) | -1.00, -1.00 | too few | too few |"),
+            "{table}"
+        );
+        assert!(table.contains("| kd-sah (3) | 1.00, 1.00 |"), "{table}");
     }
 
     #[test]

@@ -324,7 +324,7 @@ pub fn render(p: &Provenance, sections: &[Section], elapsed: Duration) -> String
             Kind::SahVsMeasured => {
                 let _ = writeln!(
                     out,
-                    "Correlation of the predicted SAH cost with what was measured, per scene and ray kind over the structures of the experiment (Pearson's r, Spearman's ρ), under the scoring constants C_t = C_i = 1 (a box or plane test and a primitive test cost the same):\n\n{}",
+                    "Correlation of the predicted SAH cost with what was measured, per scene and ray kind over all the structures of the experiment, each family (k-d trees, BVHs) and each structure's parameter sweep, wherever three or more structures make a group (Pearson's r, Spearman's ρ), under the scoring constants C_t = C_i = 1 (a box or plane test and a primitive test cost the same):\n\n{}",
                     analysis::sah_table(&s.rows)
                 );
             }
