@@ -6,7 +6,7 @@
 use crate::cost;
 use crate::measure::{self, Query};
 use crate::record::Record;
-use crate::spec::Experiment;
+use crate::spec::{Experiment, Kind};
 use crate::timing::Schedule;
 use anyhow::Result;
 use raylab_accel::verify::{RefOutcome, check_reference};
@@ -90,7 +90,11 @@ pub fn measure(scene: &Scene, exp: &Experiment, threads: usize, seed: u64) -> Re
             ..*r
         };
         let random: Vec<Ray> = random.iter().map(move_ray).collect();
-        for kernel in [TriangleKernel::Watertight, TriangleKernel::MollerTrumbore] {
+        let kernels: &[TriangleKernel] = match exp.kind {
+            Kind::KernelPrecision => &[TriangleKernel::Watertight, TriangleKernel::MollerTrumbore],
+            _ => &[],
+        };
+        for &kernel in kernels {
             let prims = shifted(&scene.prims, shift).with_kernel(kernel);
             for config in &configs {
                 let built = AnyAccel::build(config, &prims)?;
@@ -148,16 +152,20 @@ pub fn measure(scene: &Scene, exp: &Experiment, threads: usize, seed: u64) -> Re
                 Some((h.prim, p, n, r.dir - 2.0 * r.dir.dot(n) * n))
             })
             .collect();
-        for (method, offset) in [
-            (
-                "error-bounded",
-                Box::new(offset_ray_origin) as Box<dyn Fn(Vec3, Vec3) -> Vec3>,
-            ),
-            (
-                "fixed",
-                Box::new(|p, n| offset_fixed(p, n, DEFAULT_FIXED_EPSILON)),
-            ),
-        ] {
+        let methods = match exp.kind {
+            Kind::OffsetEpsilon => vec![
+                (
+                    "error-bounded",
+                    Box::new(offset_ray_origin) as Box<dyn Fn(Vec3, Vec3) -> Vec3>,
+                ),
+                (
+                    "fixed",
+                    Box::new(|p, n| offset_fixed(p, n, DEFAULT_FIXED_EPSILON)),
+                ),
+            ],
+            _ => Vec::new(),
+        };
+        for (method, offset) in methods {
             let rays: Vec<Ray> = hits
                 .iter()
                 .map(|&(_, p, n, r)| Ray::new(offset(p, n), r))

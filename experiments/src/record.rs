@@ -11,8 +11,8 @@ use std::path::Path;
 /// One measured configuration.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Record {
-    /// Experiment kind (`scaling`, `scenes`, `params`, `sah-vs-measured`, `time-vs-error`,
-    /// `render-error`, `ablation`), or `bench` (or `raylab bench --experiment`'s name).
+    /// Experiment kind (`scaling`, `scenes`, `params`, `sah-vs-measured`,
+    /// `kernel-precision`, `offset-epsilon`, `render-termination`, `ablation`, `threads`), or `bench` (or `raylab bench --experiment`'s name).
     pub experiment: String,
     /// Scene name as resolved.
     pub scene: String,

@@ -82,7 +82,7 @@ const RAYS_PER_PIXEL: u128 = 3;
 /// every structure built once and each of the experiment's renders timed through it.
 pub fn cost(exp: &Experiment, prims: usize, threads: usize) -> Result<u128> {
     let renders = match exp.kind {
-        Kind::RenderError => 1 + DEPTHS.len() * CUTOFFS.len(),
+        Kind::RenderTermination => 1 + DEPTHS.len() * CUTOFFS.len(),
         // Skips on, each rule off alone, all off.
         _ => 2 + SkipRules::NAMES.len(),
     } as u128;
@@ -100,7 +100,7 @@ pub fn cost(exp: &Experiment, prims: usize, threads: usize) -> Result<u128> {
         .sum())
 }
 
-/// Rows of a `render-error` or `ablation` experiment on one scene.
+/// Rows of a `render-termination` or `ablation` experiment on one scene.
 pub fn measure(scene: &Scene, exp: &Experiment, threads: usize, seed: u64) -> Result<Vec<Record>> {
     let [width, height] = exp.image_size;
     let mut base = RenderOptions::new(width, height);
@@ -133,7 +133,7 @@ pub fn measure(scene: &Scene, exp: &Experiment, threads: usize, seed: u64) -> Re
             row
         };
         match exp.kind {
-            Kind::RenderError => {
+            Kind::RenderTermination => {
                 let reference = RenderOptions {
                     max_depth: REFERENCE_DEPTH,
                     min_strength: 0.0,

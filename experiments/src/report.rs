@@ -33,10 +33,13 @@ fn caption(kind: Kind) -> &'static str {
         Kind::SahVsMeasured => {
             "Predicted SAH cost of each tree against the cost its rays measured, with the same constants."
         }
-        Kind::TimeVsError => {
-            "Time against error: triangle kernels against the f64 reference, and ray offsets against self-intersection, near and far from the origin."
+        Kind::KernelPrecision => {
+            "Time against error of the triangle kernels against the f64 reference, near and far from the origin."
         }
-        Kind::RenderError => {
+        Kind::OffsetEpsilon => {
+            "Time against error of the ray-origin offsets: self-intersection, near and far from the origin."
+        }
+        Kind::RenderTermination => {
             "Render time against image error (RMSE and PSNR of 8-bit sRGB against a depth-16, uncut reference) over max depth and strength cut-off."
         }
         Kind::Threads => {
@@ -395,7 +398,7 @@ mod tests {
             "suite = \"x\"\n\
              [[experiment]]\nkind = \"scenes\"\nscenes = [\"builtin:spheres\"]\n\
              [[experiment]]\nkind = \"threads\"\nscenes = [\"builtin:spheres\"]\nblocks = 3\nblock_rounds = 2\n\
-             [[experiment]]\nkind = \"render-error\"\nscenes = [\"builtin:spheres\"]\n",
+             [[experiment]]\nkind = \"render-termination\"\nscenes = [\"builtin:spheres\"]\n",
             "x.toml",
         )
         .unwrap();

@@ -159,7 +159,9 @@ fn keep_shard(
     for p in pieces.iter() {
         let exp = &experiments[p.experiment];
         costs.push(match exp.kind {
-            Kind::TimeVsError => kernels::cost(exp, prims(&p.scene), p.threads)?,
+            Kind::KernelPrecision | Kind::OffsetEpsilon => {
+                kernels::cost(exp, prims(&p.scene), p.threads)?
+            }
             _ => renders::cost(exp, prims(&p.scene), p.threads)?,
         });
     }
@@ -509,7 +511,9 @@ fn measure_other(
         bar.set_message(p.scene.clone());
         let scene = &scenes[&p.scene];
         slots[p.slot] = Some(match exp.kind {
-            Kind::TimeVsError => kernels::measure(scene, exp, p.threads, seed)?,
+            Kind::KernelPrecision | Kind::OffsetEpsilon => {
+                kernels::measure(scene, exp, p.threads, seed)?
+            }
             _ => renders::measure(scene, exp, p.threads, seed)?,
         });
         bar.inc(1);

@@ -44,10 +44,15 @@ pub enum Kind {
     Params,
     /// Predicted SAH cost against measured cost.
     SahVsMeasured,
-    /// Run time against error: triangle kernels and ray offsets.
-    TimeVsError,
-    /// Render time against image error over the termination criteria.
-    RenderError,
+    /// Time per ray/triangle test against the errors of each triangle kernel, on rays
+    /// aimed where kernels fail, near and far from the origin.
+    KernelPrecision,
+    /// Secondary-ray time against the errors of each origin offset: self-hits, missed
+    /// contacts and tunnelling.
+    OffsetEpsilon,
+    /// Render time against image error over the termination criteria (depth limit and
+    /// strength cut-off).
+    RenderTermination,
     /// Render time with and without the renderer's skip rules.
     Ablation,
     /// Build and trace time against the number of threads: speed-up and efficiency.
@@ -62,8 +67,9 @@ impl Kind {
             Kind::Scenes => "scenes",
             Kind::Params => "params",
             Kind::SahVsMeasured => "sah-vs-measured",
-            Kind::TimeVsError => "time-vs-error",
-            Kind::RenderError => "render-error",
+            Kind::KernelPrecision => "kernel-precision",
+            Kind::OffsetEpsilon => "offset-epsilon",
+            Kind::RenderTermination => "render-termination",
             Kind::Ablation => "ablation",
             Kind::Threads => "threads",
         }

@@ -33,7 +33,10 @@ use std::time::Duration;
 
 /// The experiments that time structures on ray sets; the others time renders or kernels.
 pub fn times_structures(kind: Kind) -> bool {
-    !matches!(kind, Kind::TimeVsError | Kind::RenderError | Kind::Ablation)
+    !matches!(
+        kind,
+        Kind::KernelPrecision | Kind::OffsetEpsilon | Kind::RenderTermination | Kind::Ablation
+    )
 }
 
 /// What makes two experiments' measurements of a cell the same measurement.

@@ -257,7 +257,7 @@ pub fn charts_for(records: &[Record]) -> Vec<(String, Chart)> {
                 },
             ));
         }
-        "time-vs-error" | "render-error" => {
+        "kernel-precision" | "offset-epsilon" | "render-termination" => {
             for (metric, rows) in group(records, |r| r.error_metric.clone()) {
                 let settings = group(&rows, |r| format!("{} {}", r.accel, r.variant));
                 let series = settings
