@@ -108,6 +108,17 @@ pub struct Record {
     pub boxes_per_ray: Option<f64>,
     /// Primitive tests per ray, from the counted pass.
     pub prims_per_ray: Option<f64>,
+    /// Median time of one ray/primitive test in nanoseconds: a pass's time over the
+    /// tests it made, where every ray tests every primitive (`kernel-precision`, timed
+    /// with the naive structure, so that the kernel is nearly all the work).
+    #[serde(default)]
+    pub test_ns: Option<f64>,
+    /// Lower end of the 95% interval of `test_ns`.
+    #[serde(default)]
+    pub test_ns_ci_lo: Option<f64>,
+    /// Upper end of that interval.
+    #[serde(default)]
+    pub test_ns_ci_hi: Option<f64>,
     /// Memory owned by the structure.
     pub mem_bytes: Option<u64>,
     /// `mem_bytes` per primitive of the scene, so that scenes of any size compare.
@@ -277,6 +288,9 @@ impl Record {
             &mut r.nodes_per_ray,
             &mut r.boxes_per_ray,
             &mut r.prims_per_ray,
+            &mut r.test_ns,
+            &mut r.test_ns_ci_lo,
+            &mut r.test_ns_ci_hi,
             &mut r.sah_cost,
             &mut r.measured_cost,
             &mut r.measured_cost_all,
