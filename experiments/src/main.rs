@@ -13,6 +13,7 @@ mod cost;
 mod kernels;
 mod measure;
 mod merge;
+mod offsets;
 // `gen` is a reserved keyword in edition 2024; the file keeps the subcommand's name.
 #[path = "gen.rs"]
 mod generate;

@@ -3,14 +3,11 @@
 //! then one separate counted pass of the same code, and answers checked against
 //! naive before any speed is reported (tinybvh's speed test does the same).
 
-use crate::timing::{self, Pass, Schedule};
 use raylab_accel::verify::differs;
 use raylab_accel::{Accelerator, Answers, AnyAccel, Counters, NoStats};
 use raylab_geom::{PrimitiveSet, Ray};
 use raylab_scene::RayKind;
 use rayon::prelude::*;
-use std::hint::black_box;
-use std::time::Duration;
 
 /// The query a ray kind stands for: shadow rays ask any-hit, the others closest-hit.
 pub fn query_for(kind: RayKind) -> Query {
@@ -73,26 +70,6 @@ pub fn trace<A: Accelerator>(
                 .sum()
         })
     }
-}
-
-/// Times one ray set on its own: a warm-up pass, then at least `repeats` (and
-/// [`timing::MIN_REPEATS`]) passes, more until the interval is within ±3% or `cap` is
-/// spent. For items that are compared with each other, [`timing::interleave`] them.
-pub fn time_trace<A: Accelerator>(
-    accel: &A,
-    rays: &[Ray],
-    query: Query,
-    repeats: usize,
-    cap: Duration,
-    pool: &rayon::ThreadPool,
-) -> Vec<Pass> {
-    timing::interleave(&[()], Schedule::alone(repeats, cap), |_| {
-        Pass::time_on(pool, || {
-            black_box(trace(accel, black_box(rays), query, pool));
-        })
-    })
-    .pop()
-    .unwrap_or_default()
 }
 
 /// Work of one counted pass of the same query, on `pool`'s workers: each chunk of rays

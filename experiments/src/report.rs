@@ -34,10 +34,10 @@ fn caption(kind: Kind) -> &'static str {
             "Predicted SAH cost of each tree against the cost its rays measured, with the same constants."
         }
         Kind::KernelPrecision => {
-            "Time against error of the triangle kernels against the f64 reference, near and far from the origin."
+            "Each triangle kernel (f32 watertight, f32 Möller–Trumbore, f64 watertight) on rays aimed at vertices and edge midpoints (from inside closed meshes), grazing rays and random rays, with the scene at the origin, moved 1e2 to 1e6 away and scaled by 1e-4 and 1e4: the time of one ray/triangle test against leaks (the f64 reference hits, the kernel finds nothing), wrong primitives (against the f64 reference, where it is not ambiguous) and t error. A wrong primitive near a vertex is a neighbour of the right one: f32 cannot tell them apart there."
         }
         Kind::OffsetEpsilon => {
-            "Time against error of the ray-origin offsets: self-intersection, near and far from the origin."
+            "Secondary rays from every primary hit, one leaving the surface and one refracted into it, with the origin moved off the surface by a fixed fraction of the scene's extent or by the error-bounded offset, at the origin and 1e4 extents away: self-hits against missed contacts and tunnelling, all against an f64 reference from the exact hit point, and the time of spawning and tracing them."
         }
         Kind::RenderTermination => {
             "Render time against image error (RMSE and PSNR of 8-bit sRGB against a depth-16, uncut reference) over max depth and strength cut-off."
@@ -51,7 +51,7 @@ fn caption(kind: Kind) -> &'static str {
     }
 }
 
-fn cell(v: Option<f64>) -> String {
+pub(crate) fn cell(v: Option<f64>) -> String {
     match v {
         None => String::new(),
         Some(0.0) => "0".into(),
@@ -353,6 +353,12 @@ pub fn render(p: &Provenance, sections: &[Section], elapsed: Duration) -> String
             }
             Kind::Threads => {
                 let _ = writeln!(out, "{}", analysis::threads_table(&s.rows));
+            }
+            Kind::KernelPrecision => {
+                let _ = writeln!(out, "{}", crate::kernels::table(&s.rows));
+            }
+            Kind::OffsetEpsilon => {
+                let _ = writeln!(out, "{}", crate::offsets::table(&s.rows));
             }
             _ => {}
         }

@@ -16,7 +16,7 @@ use crate::record::{Record, to_csv};
 use crate::shard::{self, Shard, ShardRecord, SlotRows};
 use crate::spec::{DEFAULT_SPEC, Experiment, Kind, Spec};
 use crate::sweep::{self, Cells, UnitBlock};
-use crate::{kernels, plot, renders, report};
+use crate::{kernels, offsets, plot, renders, report};
 use anyhow::{Context, Result};
 use raylab_scene::Scene;
 use std::collections::{HashMap, HashSet};
@@ -159,9 +159,8 @@ fn keep_shard(
     for p in pieces.iter() {
         let exp = &experiments[p.experiment];
         costs.push(match exp.kind {
-            Kind::KernelPrecision | Kind::OffsetEpsilon => {
-                kernels::cost(exp, prims(&p.scene), p.threads)?
-            }
+            Kind::KernelPrecision => kernels::cost(exp, prims(&p.scene), p.threads)?,
+            Kind::OffsetEpsilon => offsets::cost(exp, prims(&p.scene), p.threads)?,
             _ => renders::cost(exp, prims(&p.scene), p.threads)?,
         });
     }
@@ -511,9 +510,8 @@ fn measure_other(
         bar.set_message(p.scene.clone());
         let scene = &scenes[&p.scene];
         slots[p.slot] = Some(match exp.kind {
-            Kind::KernelPrecision | Kind::OffsetEpsilon => {
-                kernels::measure(scene, exp, p.threads, seed)?
-            }
+            Kind::KernelPrecision => kernels::measure(scene, exp, p.threads, seed)?,
+            Kind::OffsetEpsilon => offsets::measure(scene, exp, p.threads, seed)?,
             _ => renders::measure(scene, exp, p.threads, seed)?,
         });
         bar.inc(1);

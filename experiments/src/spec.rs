@@ -372,14 +372,53 @@ impl Spec {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
+
+    /// An experiment of `kind` on no scenes with every field at a small test value, for
+    /// tests that call a measuring function directly.
+    pub(crate) fn experiment(kind: Kind) -> Experiment {
+        Experiment {
+            kind,
+            name: None,
+            scenes: vec![],
+            sizes: vec![],
+            structures: vec!["naive".into()],
+            ray_kinds: vec![],
+            rays: 1000,
+            image_size: [64, 48],
+            repeats: 1,
+            cell_seconds: 0.0,
+            rel_to: "bvh".into(),
+            naive_tests: 1_000_000,
+            threads: vec![1],
+            blocks: 1,
+            pass_rays: 1,
+            block_rounds: 1,
+        }
+    }
 
     #[test]
     fn the_default_suite_parses() {
         let spec = Spec::parse(DEFAULT_SPEC, "the default suite").unwrap();
         assert_eq!(spec.suite, "default");
         assert!(spec.experiments.iter().any(|e| e.kind == Kind::Scaling));
+    }
+
+    #[test]
+    fn the_committed_specs_parse_and_name_built_in_scenes_that_resolve() {
+        for (file, text) in [
+            ("study.toml", include_str!("../specs/study.toml")),
+            ("errors.toml", include_str!("../specs/errors.toml")),
+        ] {
+            let spec = Spec::parse(text, file).unwrap();
+            for e in &spec.experiments {
+                for scene in e.scenes.iter().filter(|s| s.starts_with("builtin:")) {
+                    let name = scene.replace("{seed}", "1").replace("{n}", "1000");
+                    assert!(raylab_datasets::resolve(&name).is_ok(), "{file}: {name}");
+                }
+            }
+        }
     }
 
     #[test]

@@ -115,7 +115,7 @@ fn write_table(out: &mut impl Write, rows: &[Row]) -> std::io::Result<()> {
             "{:case_w$}  {:acc_w$}  {:15}  {:>8}  {:>8}  {:>10}  {:>9}  {status}  {}",
             r.case,
             r.structure,
-            stress::kernel_name(r.kernel),
+            r.kernel.name(),
             r.rays,
             r.failures,
             error_cell(r),
@@ -147,7 +147,7 @@ fn csv_bytes(rows: &[Row], commit: &str) -> Result<Vec<u8>> {
         w.write_record([
             r.case.clone(),
             r.structure.clone(),
-            stress::kernel_name(r.kernel).into(),
+            r.kernel.name().into(),
             r.rays.to_string(),
             r.failures.to_string(),
             r.worst_error

@@ -22,6 +22,25 @@ pub struct RefHit {
 
 /// Watertight ray/triangle test in f64, with the same conventions as the f32 kernel.
 pub fn triangle(tri: &Triangle, ray: &Ray) -> RefHit {
+    let (hit, margin) = watertight_f64(tri, ray);
+    RefHit {
+        t: hit.map(|h| h.0),
+        margin,
+    }
+}
+
+/// The f64 test's hit as `(t, u, v)`, `u` and `v` the barycentric weights of vertices 1
+/// and 2 as the f32 kernels give them.
+pub fn triangle_uv(tri: &Triangle, ray: &Ray) -> Option<(f64, f64, f64)> {
+    watertight_f64(tri, ray).0
+}
+
+/// The edge functions and the scaled distance of Woop, Benthin & Wald's test (2013) in
+/// f64 throughout: the vertices and the ray are f32, so the translation is exact and
+/// every later step rounds in f64. `t = tz / (e0 + e1 + e2)`. Watertight as the f32 test
+/// is, because a shared edge's function is computed from the same two sheared vertices
+/// by both neighbours, so its sign agrees.
+fn edges_f64(tri: &Triangle, ray: &Ray) -> ([f64; 3], f64) {
     let o = ray.origin.as_dvec3();
     let d = ray.dir.as_dvec3();
     let [a, b, c] = tri.v.map(|p| p.as_dvec3() - o);
@@ -43,29 +62,59 @@ pub fn triangle(tri: &Triangle, ray: &Ray) -> RefHit {
     let (ax, ay) = (a.x + sx * a.z, a.y + sy * a.z);
     let (bx, by) = (b.x + sx * b.z, b.y + sy * b.z);
     let (cx, cy) = (c.x + sx * c.z, c.y + sy * c.z);
-    let e0 = bx * cy - by * cx;
-    let e1 = cx * ay - cy * ax;
-    let e2 = ax * by - ay * bx;
+    let e = [bx * cy - by * cx, cx * ay - cy * ax, ax * by - ay * bx];
+    (e, (e[0] * a.z + e[1] * b.z + e[2] * c.z) * sz)
+}
+
+fn watertight_f64(tri: &Triangle, ray: &Ray) -> (Option<(f64, f64, f64)>, f64) {
+    let ([e0, e1, e2], tz) = edges_f64(tri, ray);
     let total = e0.abs() + e1.abs() + e2.abs();
     let margin = if total > 0.0 {
         e0.abs().min(e1.abs()).min(e2.abs()) / total
     } else {
         0.0
     };
-    let miss = RefHit { t: None, margin };
     if (e0 < 0.0 || e1 < 0.0 || e2 < 0.0) && (e0 > 0.0 || e1 > 0.0 || e2 > 0.0) {
-        return miss;
+        return (None, margin);
     }
     let det = e0 + e1 + e2;
     if det == 0.0 {
-        return miss;
+        return (None, margin);
     }
-    let t = (e0 * a.z + e1 * b.z + e2 * c.z) * sz / det;
+    let t = tz / det;
     if t > ray.tmin as f64 && t < ray.tmax as f64 {
-        RefHit { t: Some(t), margin }
+        (Some((t, e1 / det, e2 / det)), margin)
     } else {
-        miss
+        (None, margin)
     }
+}
+
+/// Where the ray meets the triangle's plane, inside `(tmin, tmax)`, and how far from
+/// the triangle's boundary, in f64: `(t, margin)` with `margin >= 0` for a hit (the
+/// smallest edge function over the sum of their magnitudes, as [`RefHit::margin`]) and
+/// `< 0` for a miss (minus the share of the sum whose sign would have to flip for a
+/// hit). A margin near 0 on either side is a decision rounding could turn. `None` when
+/// the ray is parallel to the plane, the triangle is degenerate or the plane lies
+/// outside the interval.
+pub fn triangle_signed(tri: &Triangle, ray: &Ray) -> Option<(f64, f64)> {
+    let (e, tz) = edges_f64(tri, ray);
+    let det: f64 = e.iter().sum();
+    let total: f64 = e.iter().map(|x| x.abs()).sum();
+    if det == 0.0 || total == 0.0 {
+        return None;
+    }
+    let t = tz / det;
+    if !(t > ray.tmin as f64 && t < ray.tmax as f64) {
+        return None;
+    }
+    let neg: f64 = e.iter().filter(|x| **x < 0.0).map(|x| -x).sum();
+    let pos: f64 = e.iter().filter(|x| **x > 0.0).sum();
+    let margin = if neg == 0.0 || pos == 0.0 {
+        e.iter().map(|x| x.abs()).fold(f64::INFINITY, f64::min) / total
+    } else {
+        -neg.min(pos) / total
+    };
+    Some((t, margin))
 }
 
 /// Ray/sphere test in f64 with the same root choice as the f32 kernel.
@@ -127,6 +176,31 @@ mod tests {
         assert!(h.t.is_some() && h.margin < 1e-5);
         let s = Sphere::new(Vec3::ZERO, 1.0);
         assert!(sphere(&s, &Ray::new(Vec3::new(-3.0, 1.0 - 1e-7, 0.0), Vec3::X)).margin < 1e-5);
+    }
+
+    #[test]
+    fn signed_margin_agrees_with_the_hit_and_says_how_narrow() {
+        let tri = Triangle::new(Vec3::ZERO, Vec3::X, Vec3::Y);
+        let down = -Vec3::Z;
+        for (x, y) in [
+            (0.2, 0.3),
+            (0.5, 1e-7),
+            (0.5, -1e-7),
+            (2.0, 2.0),
+            (-0.1, 0.5),
+        ] {
+            let r = Ray::new(Vec3::new(x, y, 1.0), down);
+            let (t, m) = triangle_signed(&tri, &r).unwrap();
+            assert!((t - 1.0).abs() < 1e-12);
+            assert_eq!(m >= 0.0, triangle(&tri, &r).t.is_some(), "({x}, {y}): {m}");
+        }
+        let narrow = |y: f32| triangle_signed(&tri, &Ray::new(Vec3::new(0.5, y, 1.0), down));
+        assert!(narrow(1e-7).unwrap().1.abs() < 1e-6);
+        assert!(narrow(-1e-7).unwrap().1.abs() < 1e-6);
+        assert!(narrow(0.25).unwrap().1 > 0.1);
+        let far = triangle_signed(&tri, &Ray::new(Vec3::new(3.0, 3.0, 1.0), down));
+        assert!(far.unwrap().1 < -0.1);
+        assert_eq!(triangle_signed(&tri, &Ray::new(Vec3::Z, Vec3::X)), None);
     }
 
     #[test]

@@ -23,6 +23,24 @@ pub enum TriangleKernel {
     Watertight,
     /// Möller & Trumbore 1997: the classic test, with a relative determinant epsilon.
     MollerTrumbore,
+    /// The watertight test computed in f64 throughout (the f64 reference's own
+    /// arithmetic, `t` rounded to f32): slower, and exact enough that far from the
+    /// origin it still finds the primitive the f32 tests lose.
+    F64,
+}
+
+impl TriangleKernel {
+    /// Every kernel, in the order tables list them.
+    pub const ALL: [TriangleKernel; 3] = [Self::Watertight, Self::MollerTrumbore, Self::F64];
+
+    /// The name as the command line spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Watertight => "watertight",
+            Self::MollerTrumbore => "moller-trumbore",
+            Self::F64 => "f64",
+        }
+    }
 }
 
 impl std::str::FromStr for TriangleKernel {
@@ -31,8 +49,9 @@ impl std::str::FromStr for TriangleKernel {
         match s {
             "watertight" => Ok(Self::Watertight),
             "moller-trumbore" | "mt" => Ok(Self::MollerTrumbore),
+            "f64" => Ok(Self::F64),
             _ => Err(format!(
-                "unknown triangle kernel '{s}' (valid: watertight, moller-trumbore)"
+                "unknown triangle kernel '{s}' (valid: watertight, moller-trumbore, f64)"
             )),
         }
     }
@@ -90,7 +109,21 @@ impl Triangle {
         match kernel {
             TriangleKernel::Watertight => self.intersect_watertight(wt, ray.tmin, ray.tmax),
             TriangleKernel::MollerTrumbore => self.intersect_moller_trumbore(ray),
+            TriangleKernel::F64 => self.intersect_f64(ray),
         }
+    }
+
+    /// The f64 watertight test; its `t` rounded to f32 must still lie inside the ray's
+    /// open interval, so that the hit means the same to every f32 comparison after it.
+    #[inline]
+    pub fn intersect_f64(&self, ray: &Ray) -> Option<TriHit> {
+        let (t, u, v) = crate::reference::triangle_uv(self, ray)?;
+        let t = t as f32;
+        ray.contains(t).then_some(TriHit {
+            t,
+            u: u as f32,
+            v: v as f32,
+        })
     }
 
     /// The watertight test (Woop, Benthin & Wald 2013, JCGT 2(1); pbrt-v4
@@ -289,12 +322,10 @@ mod tests {
         Ray::new(Vec3::from(o), Vec3::from(d))
     }
 
-    fn both(tri: &Triangle, r: &Ray) -> [Option<TriHit>; 2] {
+    /// The answers of every kernel.
+    fn both(tri: &Triangle, r: &Ray) -> [Option<TriHit>; 3] {
         let wt = WatertightRay::new(r);
-        [
-            tri.intersect(TriangleKernel::Watertight, r, &wt),
-            tri.intersect(TriangleKernel::MollerTrumbore, r, &wt),
-        ]
+        TriangleKernel::ALL.map(|k| tri.intersect(k, r, &wt))
     }
 
     fn xy_tri() -> Triangle {
@@ -332,15 +363,11 @@ mod tests {
             assert!(h.is_none());
         }
         let behind = ray([0.25, 0.25, 1.0], [0.0, 0.0, 1.0]);
-        assert_eq!(both(&xy_tri(), &behind), [None, None]);
+        assert_eq!(both(&xy_tri(), &behind), [None; 3]);
         let short = Ray::segment(Vec3::new(0.25, 0.25, 1.0), -Vec3::Z, 0.0, 0.5);
-        assert_eq!(both(&xy_tri(), &short), [None, None]);
+        assert_eq!(both(&xy_tri(), &short), [None; 3]);
         let at_tmax = Ray::segment(Vec3::new(0.25, 0.25, 1.0), -Vec3::Z, 0.0, 1.0);
-        assert_eq!(
-            both(&xy_tri(), &at_tmax),
-            [None, None],
-            "the interval is open"
-        );
+        assert_eq!(both(&xy_tri(), &at_tmax), [None; 3], "the interval is open");
     }
 
     #[test]
@@ -367,7 +394,7 @@ mod tests {
     }
 
     #[test]
-    fn shared_edge_and_vertex_are_never_missed_by_the_watertight_kernel() {
+    fn shared_edge_and_vertex_are_never_missed_by_the_watertight_kernels() {
         // A square split along its diagonal; rays through points on the diagonal and on
         // the shared vertices, from skewed directions, must hit at least one half.
         let a = Vec3::new(0.0, 0.0, 0.0);
@@ -392,6 +419,11 @@ mod tests {
                 let h0 = t0.intersect_watertight(&wt, r.tmin, r.tmax);
                 let h1 = t1.intersect_watertight(&wt, r.tmin, r.tmax);
                 assert!(h0.is_some() || h1.is_some(), "leak at {p} dir {dir}");
+                // The origin is rounded, so a ray aimed at a corner of the square may
+                // pass just outside it, which f64 resolves and f32 rounds onto the edge.
+                let f64_hit = t0.intersect_f64(&r).or(t1.intersect_f64(&r));
+                let corner = p == a || p == c;
+                assert!(corner || f64_hit.is_some(), "f64 leak at {p} dir {dir}");
             }
         }
     }
@@ -399,7 +431,7 @@ mod tests {
     #[test]
     fn grazing_ray_in_the_triangle_plane_never_hits_or_nans() {
         let r = ray([-1.0, 0.25, 0.0], [1.0, 0.0, 0.0]);
-        assert_eq!(both(&xy_tri(), &r), [None, None]);
+        assert_eq!(both(&xy_tri(), &r), [None; 3]);
         let r = ray([-1.0, 0.25, 1e-7], [1.0, 0.0, -1e-7]);
         for h in both(&xy_tri(), &r).into_iter().flatten() {
             assert!(h.t.is_finite() && h.u.is_finite() && h.v.is_finite());
@@ -433,7 +465,7 @@ mod tests {
                     Vec3::new(0.5, 0.0, 1.0),
                     Vec3::new(-1.0, 0.5, 0.0),
                 ] {
-                    assert_eq!(both(&tri, &Ray::new(o, d)), [None, None], "{tri:?} {o} {d}");
+                    assert_eq!(both(&tri, &Ray::new(o, d)), [None; 3], "{tri:?} {o} {d}");
                 }
             }
         }
@@ -443,7 +475,7 @@ mod tests {
     #[test]
     fn origin_on_the_triangle_is_excluded_by_the_open_interval() {
         let r = ray([0.25, 0.25, 0.0], [0.0, 0.0, -1.0]);
-        assert_eq!(both(&xy_tri(), &r), [None, None]);
+        assert_eq!(both(&xy_tri(), &r), [None; 3]);
     }
 
     #[test]
@@ -477,6 +509,9 @@ mod tests {
     fn kernel_names_parse() {
         assert_eq!("watertight".parse(), Ok(TriangleKernel::Watertight));
         assert_eq!("mt".parse(), Ok(TriangleKernel::MollerTrumbore));
+        for k in TriangleKernel::ALL {
+            assert_eq!(k.name().parse(), Ok(k));
+        }
         assert!(
             "woop"
                 .parse::<TriangleKernel>()

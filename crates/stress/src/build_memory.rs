@@ -3,8 +3,8 @@
 //! its own (see `memory.rs`).
 
 use crate::{
-    AccelConfig, Budget, KERNELS, Row, SEED, agreement, degenerate::copied_triangle, kernel_name,
-    memory, naive_answers, prim_set, rays_into, triangles_of,
+    AccelConfig, Budget, KERNELS, Row, SEED, agreement, degenerate::copied_triangle, memory,
+    naive_answers, prim_set, rays_into, triangles_of,
 };
 use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
@@ -58,7 +58,7 @@ pub fn answer_build_probe() -> bool {
     };
     let kernel = *KERNELS
         .iter()
-        .find(|&&k| kernel_name(k) == kernel)
+        .find(|&&k| k.name() == kernel)
         .unwrap_or_else(|| panic!("unknown kernel '{kernel}'"));
     let config = AccelConfig::parse(structure).unwrap_or_else(|e| panic!("{structure}: {e}"));
     let prims = prim_set(&memory_scene(scene, budget), &[], kernel);
@@ -104,11 +104,7 @@ pub fn build_memory(budget: Budget, probe: &ProbeCommand) -> Vec<Row> {
                     skipped: false,
                     note: String::new(),
                 };
-                let build = format!(
-                    "{name}|{budget_name}|{}|{}",
-                    config.label(),
-                    kernel_name(kernel)
-                );
+                let build = format!("{name}|{budget_name}|{}|{}", config.label(), kernel.name());
                 let peak = match &exe {
                     Ok(exe) => memory::peak_in_child(exe, &probe.args, &build),
                     Err(e) => Err(format!("no executable to measure in: {e}")),

@@ -22,7 +22,7 @@
 
 mod build_memory;
 mod degenerate;
-mod interior;
+pub mod interior;
 mod leaks;
 mod memory;
 mod self_hits;
@@ -102,14 +102,6 @@ impl Row {
     /// True when a required-zero count is not zero.
     pub fn failed(&self) -> bool {
         self.required_zero && self.failures > 0
-    }
-}
-
-/// The kernel's name as the command line spells it.
-pub fn kernel_name(kernel: TriangleKernel) -> &'static str {
-    match kernel {
-        TriangleKernel::Watertight => "watertight",
-        TriangleKernel::MollerTrumbore => "moller-trumbore",
     }
 }
 

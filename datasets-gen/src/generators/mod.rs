@@ -4,6 +4,7 @@
 mod balls;
 mod basic;
 mod closed;
+mod contacts;
 mod gears;
 mod menger;
 mod mount;
@@ -42,6 +43,7 @@ pub static GENERATORS: &[Generator] = &[
     closed::ICOSPHERE,
     closed::TORUS,
     closed::CUBE,
+    contacts::CONTACTS,
 ];
 
 /// No generator makes more primitives than this (about 0.6 GB of triangles and ids): a

@@ -16,7 +16,7 @@ fn assert_clean(rows: &[Row]) {
                 "{} {} {}: {} of {}",
                 r.case,
                 r.structure,
-                stress::kernel_name(r.kernel),
+                r.kernel.name(),
                 r.failures,
                 r.rays
             )
