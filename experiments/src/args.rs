@@ -62,6 +62,17 @@ pub fn resolve_threads(threads: usize) -> usize {
     }
 }
 
+/// The scene `name` resolves to, with every triangle tested by `kernel`.
+pub fn resolve_scene(
+    name: &str,
+    kernel: raylab_geom::TriangleKernel,
+) -> anyhow::Result<raylab_scene::Scene> {
+    use anyhow::Context;
+    let mut scene = raylab_datasets::resolve(name).with_context(|| format!("scene '{name}'"))?;
+    scene.prims = scene.prims.with_kernel(kernel);
+    Ok(scene)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

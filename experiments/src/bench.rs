@@ -61,6 +61,10 @@ pub struct BenchArgs {
     /// Also write the rows as CSV here (and `run.json` beside it).
     #[arg(long, value_name = "OUT.csv")]
     csv: Option<PathBuf>,
+    /// Triangle kernel every structure uses: `watertight` (default), `moller-trumbore`,
+    /// or `f64` (the watertight test in f64: slower, and exact far from the origin).
+    #[arg(long, default_value = "watertight")]
+    kernel: raylab_geom::TriangleKernel,
 }
 
 /// The most ray/primitive tests the naive reference may make to check one structure:
@@ -141,8 +145,7 @@ pub fn run(args: &BenchArgs) -> Result<u64> {
         .map(crate::raysfile::read)
         .transpose()?;
     let threads = crate::args::resolve_threads(args.threads);
-    let scene =
-        raylab_datasets::resolve(&args.scene).with_context(|| format!("scene '{}'", args.scene))?;
+    let scene = crate::args::resolve_scene(&args.scene, args.kernel)?;
     let out = match &args.csv {
         Some(path) => {
             create_parent_dirs(path)?;

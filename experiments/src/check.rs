@@ -39,6 +39,10 @@ pub struct CheckArgs {
     /// Checking threads; 0 uses every core. The rows are the same for any count.
     #[arg(long, default_value_t = 0, allow_negative_numbers = true, value_parser = crate::args::threads)]
     threads: usize,
+    /// Triangle kernel every structure uses: `watertight` (default), `moller-trumbore`,
+    /// or `f64` (the watertight test in f64: slower, and exact far from the origin).
+    #[arg(long, default_value = "watertight")]
+    kernel: raylab_geom::TriangleKernel,
 }
 
 /// Header of the CSV that `--csv` writes.
@@ -110,7 +114,7 @@ pub fn run(args: &CheckArgs) -> Result<u64> {
     // Resolve every scene before any work, so a typo in the last name fails fast.
     let scenes = names
         .iter()
-        .map(|name| raylab_datasets::resolve(name).with_context(|| format!("scene '{name}'")))
+        .map(|name| crate::args::resolve_scene(name, args.kernel))
         .collect::<Result<Vec<_>>>()?;
     let csv_out = match &args.csv {
         Some(path) => {

@@ -70,6 +70,10 @@ pub struct RenderArgs {
     /// `.pfm` (replaced atomically; parent directories are created).
     #[arg(long, value_name = "IMG.png|IMG.exr|IMG.pfm")]
     out: PathBuf,
+    /// Triangle kernel every structure uses: `watertight` (default), `moller-trumbore`,
+    /// or `f64` (the watertight test in f64: slower, and exact far from the origin).
+    #[arg(long, default_value = "watertight")]
+    kernel: raylab_geom::TriangleKernel,
 }
 
 /// An on/off command-line switch.
@@ -238,8 +242,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         );
     };
     let (options, heat) = options(args)?;
-    let scene =
-        raylab_datasets::resolve(&args.scene).with_context(|| format!("scene '{}'", args.scene))?;
+    let scene = crate::args::resolve_scene(&args.scene, args.kernel)?;
     create_parent_dirs(&args.out)?;
     let out_file = AtomicFile::create(&args.out)?;
     let heat_files = match &heat {

@@ -35,6 +35,10 @@ pub struct TraceArgs {
     /// Tracing threads; 0 uses every core. The output is the same for any count.
     #[arg(long, default_value_t = 0, allow_negative_numbers = true, value_parser = crate::args::threads)]
     threads: usize,
+    /// Triangle kernel every structure uses: `watertight` (default), `moller-trumbore`,
+    /// or `f64` (the watertight test in f64: slower, and exact far from the origin).
+    #[arg(long, default_value = "watertight")]
+    kernel: raylab_geom::TriangleKernel,
 }
 
 /// The query `trace` answers.
@@ -127,8 +131,7 @@ impl Answer {
 /// Traces the file, writes the hits and prints a summary.
 pub fn run(args: &TraceArgs) -> Result<()> {
     let configs = AccelConfig::parse_list(&args.accel).context("--accel")?;
-    let scene =
-        raylab_datasets::resolve(&args.scene).with_context(|| format!("scene '{}'", args.scene))?;
+    let scene = crate::args::resolve_scene(&args.scene, args.kernel)?;
     let rays = raysfile::read(&args.rays)?;
     let scene_path = Path::new(&args.scene);
     for (input, what) in [(args.rays.as_path(), "--rays"), (scene_path, "--scene")] {

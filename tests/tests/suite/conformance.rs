@@ -3,6 +3,7 @@
 //! hit, and the set of all hits.
 
 use raylab_accel::Built;
+use raylab_geom::TriangleKernel;
 use raylab_scene::{RayKind, generate_rays};
 use raylab_tests::{SEED, check_scene, conformance_scenes, rays_for};
 
@@ -31,6 +32,34 @@ fn every_structure_matches_naive_on_every_scene_and_ray_kind() {
         report.len(),
         shown.join("\n")
     );
+}
+
+/// The other kernels change what is hit, not whether structures agree on it: naive with
+/// the same kernel is still every structure's reference.
+#[test]
+fn every_structure_matches_naive_with_the_other_triangle_kernels() {
+    for kernel in [TriangleKernel::MollerTrumbore, TriangleKernel::F64] {
+        for name in [
+            "builtin:icosphere?level=3",
+            "builtin:teapot?n=2000",
+            "builtin:contacts?level=1",
+        ] {
+            let mut scene = raylab_datasets::resolve(name).unwrap();
+            scene.prims = scene.prims.with_kernel(kernel);
+            let (failures, compared) = check_scene(&scene);
+            assert!(compared > 0, "{name}: no rays compared");
+            assert!(
+                failures.is_empty(),
+                "{} with {}: {} mismatches, the first {:?}",
+                name,
+                kernel.name(),
+                failures.len(),
+                failures
+                    .first()
+                    .map(|f| (&f.accel, &f.kind, f.ray, &f.detail))
+            );
+        }
+    }
 }
 
 #[test]
