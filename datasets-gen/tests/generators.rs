@@ -2,8 +2,12 @@
 //! is random, of the size its parameters document, closed where it says so, and able to
 //! make a million triangles.
 
+use glam::Vec3;
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64Mcg;
 use raylab_datasets::export::to_obj;
 use raylab_datasets::{GENERATORS, resolve, small_builtin_names};
+use raylab_geom::{PreparedRay, Ray};
 use raylab_scene::mesh::open_edges;
 
 #[test]
@@ -67,6 +71,8 @@ const COUNTS: &[(&str, usize)] = &[
     ("builtin:teapot?n=64", 64 - 8),
     ("builtin:teapot", 64 * 169 - 8 * 13),
     ("builtin:teapot-in-stadium?n=64&segments=10", 56 + 70),
+    ("builtin:teapot-mirror-box?n=64", 56 + 12),
+    ("builtin:teapot-mirror-box", 64 * 64 - 8 * 8 + 12),
     ("builtin:terrain?n=200", 200),
     ("builtin:menger?level=0", 12),
     ("builtin:menger?level=1", 20 * 12 - 6 * 2 * 12 + 24 * 2),
@@ -143,4 +149,85 @@ fn a_million_triangles_in_one_go() {
         let s = resolve(name).unwrap();
         assert!(s.prims.len() >= at_least, "{name}: {}", s.prims.len());
     }
+}
+
+/// The mirror box around the glass teapot is closed: its 12 triangles (the last ones)
+/// share every edge in opposite directions, and rays from seeded points inside, in
+/// seeded directions, all hit something, as do the camera's rays and rays from the
+/// lights, which are inside too.
+#[test]
+fn the_teapot_mirror_box_is_closed() {
+    let s = resolve("builtin:teapot-mirror-box?n=1000").unwrap();
+    let tris = s.prims.triangles();
+    let walls = &tris[tris.len() - 12..];
+    assert_eq!(open_edges(walls), 0);
+    assert!(open_edges(tris) > 0, "the teapot itself is open");
+    assert!(!s.closed, "the scene as a whole is not closed");
+    let inner = walls
+        .iter()
+        .flat_map(|t| t.v)
+        .fold((Vec3::MAX, Vec3::MIN), |(lo, hi), p| (lo.min(p), hi.max(p)));
+    let inside = |p: Vec3| p.cmpgt(inner.0).all() && p.cmplt(inner.1).all();
+    assert!(inside(s.camera.eye));
+    assert!(s.lights.iter().all(|l| inside(l.position)));
+    let hits = |ray: &Ray| {
+        let prepared = PreparedRay::new(ray);
+        (0..s.prims.len() as u32).any(|id| s.prims.intersect(id, &prepared).is_some())
+    };
+    let mut rng = Pcg64Mcg::seed_from_u64(3);
+    let mut unit = || loop {
+        let v = Vec3::new(rng.random(), rng.random(), rng.random()) * 2.0 - Vec3::ONE;
+        if v.length_squared() > 1e-4 && v.length_squared() <= 1.0 {
+            return v.normalize();
+        }
+    };
+    let mut origins: Vec<Vec3> = s.lights.iter().map(|l| l.position).collect();
+    origins.push(s.camera.eye);
+    let mut rng = Pcg64Mcg::seed_from_u64(4);
+    origins.extend((0..200).map(|_| {
+        let t = Vec3::new(rng.random(), rng.random(), rng.random());
+        inner.0 + (inner.1 - inner.0) * t
+    }));
+    for o in origins {
+        for _ in 0..20 {
+            let ray = Ray::new(o, unit());
+            assert!(hits(&ray), "{ray:?} escaped the box");
+        }
+    }
+    for (x, y) in [(0, 0), (39, 0), (0, 29), (39, 29), (20, 15)] {
+        assert!(
+            hits(&s.camera.primary_ray(x, y, 40, 30)),
+            "pixel ({x}, {y})"
+        );
+    }
+}
+
+/// `materials=glass-mirror` changes what the sphereflake is made of and nothing else:
+/// the same primitives with the same ids, the default scene as it was.
+#[test]
+fn balls_in_glass_and_mirror_keep_the_primitives() {
+    let shiny = resolve("builtin:balls?level=2").unwrap();
+    let default = resolve("builtin:balls?level=2&materials=shiny").unwrap();
+    let glass = resolve("builtin:balls?level=2&materials=glass-mirror").unwrap();
+    assert_eq!(shiny.prims.triangles(), glass.prims.triangles());
+    assert_eq!(shiny.prims.spheres(), glass.prims.spheres());
+    assert_eq!(shiny.materials, default.materials);
+    assert_eq!(shiny.prim_materials, default.prim_materials);
+    assert_eq!(
+        shiny.materials.len(),
+        2,
+        "ground and the one shiny material"
+    );
+    let made_of = |id: usize| glass.materials[glass.prim_materials[id] as usize];
+    // Ids: the 2 ground triangles, then the centre sphere, then depth first.
+    assert!(made_of(2).transmission > 0.0, "the centre is glass");
+    assert!(made_of(3).reflectance > 0.0 && made_of(3).transmission == 0.0);
+    assert!(made_of(4).transmission > 0.0, "a grandchild is glass");
+    let e = resolve("builtin:balls?materials=gold")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("'materials'") && e.contains("glass-mirror"),
+        "{e}"
+    );
 }

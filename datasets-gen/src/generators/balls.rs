@@ -2,29 +2,43 @@
 //! its radius touching it (six around its equator, three at 45° from its pole, the pole
 //! pointing away from the parent), recursively: `(9^(level+1) − 1)/8` spheres, on a
 //! ground square of two triangles, with the SPD's three lights.
+//!
+//! `materials=glass-mirror` keeps every primitive and id and changes only what the
+//! spheres are made of: the spheres of even recursion depth (the centre, its
+//! grandchildren, ...) glass of index 1.5, those of odd depth mirrors, so that every
+//! glass sphere is seen in mirrors and every mirror through glass and the ray trees grow
+//! deep (the scene of the `render-termination` study).
 
 use super::{Built, check_size};
 use crate::{Args, Generator, ParamDoc, ResolveError};
 use glam::Vec3;
-use raylab_geom::Aabb;
+use raylab_geom::{Aabb, ParamError};
 use raylab_scene::{Material, PointLight, Scene};
 
 /// `builtin:balls`.
 pub const BALLS: Generator = Generator {
     name: "balls",
     about: "Haines's sphereflake (SPD balls): (9^(level+1)-1)/8 spheres over a 2-triangle ground",
-    params: &[ParamDoc {
-        name: "level",
-        default: "4",
-        about: "recursion depth (0..=7; 4 gives 7381 spheres, 7 gives 5380840)",
-    }],
+    params: &[
+        ParamDoc {
+            name: "level",
+            default: "4",
+            about: "recursion depth (0..=7; 4 gives 7381 spheres, 7 gives 5380840)",
+        },
+        ParamDoc {
+            name: "materials",
+            default: "shiny",
+            about: "shiny (the SPD's one material) or glass-mirror (glass and mirror by depth)",
+        },
+    ],
     small: "level=3",
     build: balls,
 };
 
-/// Appends the sphereflake of `depth` levels at `c` with radius `r`, pole along `axis`.
-fn flake(b: &mut Built, c: Vec3, r: f32, axis: Vec3, depth: u32, m: u32) {
-    b.sphere(c, r, m);
+/// Appends the sphereflake of `depth` levels at `c` with radius `r`, pole along `axis`,
+/// its spheres of material `m[0]`, their children of `m[1]`, alternating.
+fn flake(b: &mut Built, c: Vec3, r: f32, axis: Vec3, depth: u32, m: [u32; 2]) {
+    b.sphere(c, r, m[0]);
     if depth == 0 {
         return;
     }
@@ -40,20 +54,46 @@ fn flake(b: &mut Built, c: Vec3, r: f32, axis: Vec3, depth: u32, m: u32) {
         let (sp, cp) = polar.to_radians().sin_cos();
         let (sa, ca) = azimuth.to_radians().sin_cos();
         let dir = (axis * cp + (t * ca + s * sa) * sp).normalize();
-        flake(b, c + dir * (r + child), child, dir, depth - 1, m);
+        flake(
+            b,
+            c + dir * (r + child),
+            child,
+            dir,
+            depth - 1,
+            [m[1], m[0]],
+        );
     }
 }
 
 fn balls(args: &mut Args) -> Result<Scene, ResolveError> {
     let level: u32 = args.get_in("level", 0..=7)?;
+    let materials: String = args.get("materials")?;
     check_size(args, (9u64.pow(level + 1) - 1) / 8 + 2)?;
     let mut b = Built::default();
     let ground = b.material(Material::matte(Vec3::new(0.75, 0.7, 0.6)));
-    let shiny = b.material(Material {
-        specular: 0.5,
-        reflectance: 0.5,
-        ..Material::matte(Vec3::new(0.9, 0.75, 0.6))
-    });
+    let spheres = match materials.as_str() {
+        "shiny" => {
+            let shiny = b.material(Material {
+                specular: 0.5,
+                reflectance: 0.5,
+                ..Material::matte(Vec3::new(0.9, 0.75, 0.6))
+            });
+            [shiny; 2]
+        }
+        "glass-mirror" => [
+            b.material(Material::glass(1.5)),
+            b.material(Material::mirror()),
+        ],
+        other => {
+            return Err(ParamError::BadValue {
+                owner: args.name.clone(),
+                key: "materials".into(),
+                value: other.into(),
+                reason: "must be shiny or glass-mirror".into(),
+            }
+            .into());
+        }
+    };
     let y = -1.0;
     let g = 8.0;
     b.quad(
@@ -63,7 +103,7 @@ fn balls(args: &mut Args) -> Result<Scene, ResolveError> {
         Vec3::new(-g, y, -g),
         ground,
     );
-    flake(&mut b, Vec3::ZERO, 1.0, Vec3::Y, level, shiny);
+    flake(&mut b, Vec3::ZERO, 1.0, Vec3::Y, level, spheres);
     b.lights = [
         Vec3::new(4.0, 3.0, 2.0),
         Vec3::new(1.0, 4.0, -4.0),

@@ -36,6 +36,7 @@ pub static GENERATORS: &[Generator] = &[
     tree::TREE,
     teapot::TEAPOT,
     teapot::TEAPOT_IN_STADIUM,
+    teapot::TEAPOT_MIRROR_BOX,
     terrain::TERRAIN,
     menger::MENGER,
     whitted::WHITTED,

@@ -9,6 +9,12 @@
 //! `teapot-in-stadium`: that teapot, small, at the centre of a stadium about 300 times
 //! its size made of few large triangles: the classic test of a structure's adaptivity
 //! to very uneven density (Haines 1988).
+//!
+//! `teapot-mirror-box`: that teapot in glass (index 1.5) inside a closed box of six
+//! mirror walls, with the camera and the lights inside too: no ray ever leaves, and
+//! every hit on the glass spawns a reflected ray and, short of total internal
+//! reflection, a refracted one, so the ray tree is as deep as the depth limit lets it be (the scene of the `render-termination`
+//! study). The walls are triangles, so every structure holds them.
 
 use super::teapot_data::{PATCHES, VERTICES};
 use super::{Built, check_size};
@@ -47,6 +53,19 @@ pub const TEAPOT_IN_STADIUM: Generator = Generator {
     ],
     small: "n=1000&segments=32",
     build: teapot_in_stadium,
+};
+
+/// `builtin:teapot-mirror-box`.
+pub const TEAPOT_MIRROR_BOX: Generator = Generator {
+    name: "teapot-mirror-box",
+    about: "a glass teapot (ior 1.5) in a closed box of mirrors, camera and lights inside",
+    params: &[ParamDoc {
+        name: "n",
+        default: "4000",
+        about: "target triangle count of the teapot (64..=16000000); the box adds 12",
+    }],
+    small: "n=1000",
+    build: teapot_mirror_box,
 };
 
 /// The Bernstein basis of degree 3 at `t`.
@@ -158,6 +177,91 @@ fn teapot_in_stadium(args: &mut Args) -> Result<Scene, ResolveError> {
         intensity: Vec3::ONE,
     }];
     b.background = Some(Vec3::new(0.4, 0.5, 0.8));
+    b.finish(args)
+}
+
+/// The mirror box's inner corners: wider and deeper than the teapot (x in -3..3.525,
+/// z in -2..2) by about three teapot radii, and its floor below the teapot's base (at
+/// y = 0), so that no wall touches the glass.
+const BOX_MIN: Vec3 = Vec3::new(-6.0, -1.0, -6.0);
+const BOX_MAX: Vec3 = Vec3::new(6.0, 7.0, 6.0);
+
+/// Appends the closed box `[lo, hi]` as 12 triangles facing inwards, one material per
+/// pair of opposite walls (x, y, z). Corners are taken from `lo` and `hi` alone, so
+/// walls that meet share their edge vertices bit for bit, and every edge is used by
+/// two triangles in opposite directions: nothing can leak between walls.
+fn emit_box(b: &mut Built, lo: Vec3, hi: Vec3, walls: [u32; 3]) {
+    let corner = |p: [bool; 3]| {
+        Vec3::new(
+            if p[0] { hi.x } else { lo.x },
+            if p[1] { hi.y } else { lo.y },
+            if p[2] { hi.z } else { lo.z },
+        )
+    };
+    for axis in 0..3 {
+        let (u, w) = ((axis + 1) % 3, (axis + 2) % 3);
+        for side in [false, true] {
+            let at = |du: bool, dw: bool| {
+                let mut p = [false; 3];
+                p[axis] = side;
+                p[u] = du;
+                p[w] = dw;
+                corner(p)
+            };
+            let q = [
+                at(false, false),
+                at(true, false),
+                at(true, true),
+                at(false, true),
+            ];
+            // (u, w, axis) is right-handed: counter-clockwise in (u, w) faces +axis,
+            // which is inwards on the low side.
+            if side {
+                b.quad(q[0], q[3], q[2], q[1], walls[axis]);
+            } else {
+                b.quad(q[0], q[1], q[2], q[3], walls[axis]);
+            }
+        }
+    }
+}
+
+fn teapot_mirror_box(args: &mut Args) -> Result<Scene, ResolveError> {
+    let n: u64 = args.get_in("n", 64..=16_000_000)?;
+    let k = grid_for(n);
+    check_size(args, 64 * (k as u64).pow(2) + 12)?;
+    let mut b = Built::default();
+    let glass = b.material(Material::glass(1.5));
+    // Tinted mirrors, so that the walls and their images can be told apart, with dim
+    // highlights, since each wall shows every other's many times over.
+    let wall = |color: Vec3| Material {
+        color,
+        specular: 0.2,
+        shininess: 64.0,
+        ..Material::mirror()
+    };
+    let walls = [
+        b.material(wall(Vec3::new(0.9, 0.45, 0.35))),
+        b.material(wall(Vec3::splat(0.8))),
+        b.material(wall(Vec3::new(0.35, 0.5, 0.9))),
+    ];
+    emit_teapot(&mut b, k, 1.0, Vec3::ZERO, glass);
+    emit_box(&mut b, BOX_MIN, BOX_MAX, walls);
+    b.camera = Some(Camera {
+        eye: Vec3::new(2.0, 4.5, 5.0),
+        target: Vec3::new(0.0, 1.2, 0.0),
+        up: Vec3::Y,
+        vfov_deg: 60.0,
+    });
+    b.lights = vec![
+        PointLight {
+            position: Vec3::new(-4.0, 6.0, 4.0),
+            intensity: Vec3::splat(0.4),
+        },
+        PointLight {
+            position: Vec3::new(4.5, 5.5, -3.5),
+            intensity: Vec3::splat(0.25),
+        },
+    ];
     b.finish(args)
 }
 
