@@ -72,11 +72,22 @@ pub fn heat_map(work: &[Counters], width: u32, height: u32, metric: HeatMetric) 
     let min = counts.iter().copied().min().unwrap_or(0);
     let max = counts.iter().copied().max().unwrap_or(0);
     let top = max.max(1) as f64;
-    let image = RgbImage::from_fn(width, height, |x, y| {
-        let c = counts[y as usize * width as usize + x as usize];
-        colour_scale((c as f64 / top) as f32)
-    });
+    let image = scaled_map(&counts, width, height, |&c| (c as f64 / top) as f32);
     HeatMap { image, min, max }
+}
+
+/// A `width × height` map of per-pixel `values` (row-major) in [`colour_scale`]'s
+/// colours, `place` putting each value on the scale (0 the bottom, 1 the top): what a
+/// heat map of any per-pixel quantity is drawn with, so that all of them read alike.
+pub fn scaled_map<T>(values: &[T], width: u32, height: u32, place: impl Fn(&T) -> f32) -> RgbImage {
+    assert_eq!(
+        values.len(),
+        width as usize * height as usize,
+        "one value a pixel"
+    );
+    RgbImage::from_fn(width, height, |x, y| {
+        colour_scale(place(&values[y as usize * width as usize + x as usize]))
+    })
 }
 
 #[cfg(test)]
@@ -124,5 +135,16 @@ mod tests {
         // An all-zero map (a structure that visits no nodes) is all the bottom colour.
         let zero = heat_map(&[Counters::default(); 4], 2, 2, HeatMetric::NodesVisited);
         assert_eq!(*zero.image.get_pixel(1, 1), colour_scale(0.0));
+    }
+
+    #[test]
+    fn scaled_maps_place_each_pixel_on_the_scale() {
+        let m = scaled_map(&[0.0f32, 2.0, 4.0, 8.0, 6.0, 5.0], 3, 2, |&v| v / 4.0);
+        assert_eq!(m.dimensions(), (3, 2));
+        assert_eq!(*m.get_pixel(0, 0), colour_scale(0.0));
+        assert_eq!(*m.get_pixel(1, 0), colour_scale(0.5));
+        assert_eq!(*m.get_pixel(2, 0), colour_scale(1.0));
+        assert_eq!(*m.get_pixel(0, 1), colour_scale(1.0), "clamped at the top");
+        assert_eq!(*m.get_pixel(2, 1), colour_scale(1.25));
     }
 }

@@ -18,7 +18,7 @@ pub mod stats;
 pub mod tiles;
 pub mod trace;
 
-pub use heatmap::{HeatMap, HeatMetric, colour_scale, heat_map};
+pub use heatmap::{HeatMap, HeatMetric, colour_scale, heat_map, scaled_map};
 pub use image::{Image, ImageFormat, encode_png};
 pub use options::{OriginOffset, RenderError, RenderOptions, SkipRules};
 /// Reflection, refraction and Fresnel weights live in geom, where the ray sets use them too.
