@@ -1,7 +1,8 @@
 //! `raylab merge DIR... --out DIR`: joins the shards of a run (`raylab run --shard K/N`)
 //! into what one run of the spec writes: the same CSVs with the rows in the same order,
 //! and the plots, `spec.toml`, `run.json` and `REPORT.md`, made by the run's own code
-//! ([`crate::run::write_results`]), so they are written as atomically as a run's.
+//! ([`crate::run::write_results`]), so they are written as atomically as a run's, and
+//! the render error images each part wrote beside its CSVs.
 //!
 //! The parts must be of one spec (the fingerprint of its experiments as run, so
 //! `--quick` too), one commit and build profile and one N, and together hold every K
@@ -13,9 +14,9 @@
 use crate::output;
 use crate::provenance::{Part, Provenance};
 use crate::record::read_csv;
-use crate::report;
 use crate::run::{self, Loaded, Slots, slot_count};
 use crate::shard::ShardRecord;
+use crate::{renders, report};
 use anyhow::{Context, Result, anyhow, bail, ensure};
 use std::collections::{BTreeMap, BTreeSet};
 use std::io::Write;
@@ -71,6 +72,11 @@ pub fn run(args: &MergeArgs) -> Result<PathBuf> {
         .clone()
         .unwrap_or_else(|| Path::new("results").join(&loaded.spec.suite));
     let staging = run::staging(&out)?;
+    for exp in &loaded.experiments {
+        for part in &parts {
+            renders::copy_images(exp, &part.dir, staging.path())?;
+        }
+    }
     let mut provenance = Provenance::capture(loaded.identity.clone());
     let hosts: BTreeSet<String> = parts.iter().flat_map(|p| p.run.hosts.clone()).collect();
     provenance.hosts = hosts.into_iter().collect();

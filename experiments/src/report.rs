@@ -40,7 +40,7 @@ fn caption(kind: Kind) -> &'static str {
             "Time against error of the ray-origin offsets: self-intersection, near and far from the origin."
         }
         Kind::RenderTermination => {
-            "Render time against image error (RMSE and PSNR of 8-bit sRGB against a depth-16, uncut reference) over max depth and strength cut-off."
+            "Render time against image error over depth limit × strength cut-off, on scenes of deep ray trees, against a far deeper reference that cuts only rays too weak for 8 bits to show: RMSE over linear radiance and PSNR of the 8-bit sRGB images, an error image per setting, and the Pareto fronts of time against each."
         }
         Kind::Threads => {
             "Build and trace speed-up over one thread, and efficiency (speed-up ÷ threads), per structure; serial builds are marked."
@@ -353,6 +353,15 @@ pub fn render(p: &Provenance, sections: &[Section], elapsed: Duration) -> String
             }
             Kind::Threads => {
                 let _ = writeln!(out, "{}", analysis::threads_table(&s.rows));
+            }
+            Kind::RenderTermination => {
+                let _ = writeln!(
+                    out,
+                    "Every setting and the reference timed round robin; **rays** is every ray the render traced (primary, shadow, reflection, refraction); PSNR ∞ means an 8-bit image equal to the reference's (its `psnr_db` row's `error` is empty in the CSV). A setting is on a **front** when no other render is at least as fast and at least as close to the reference, one of the two strictly. Error images: per pixel the largest channel difference from the reference in linear radiance, viridis on a log scale from {:.1e} (half the finest 8-bit step; below, the darkest colour) to {} (above, the brightest), alike for every scene and setting.\n\n{}",
+                    crate::renders::ERROR_FLOOR,
+                    crate::renders::ERROR_TOP,
+                    crate::renders::termination_table(&s.rows, &s.experiment.stem())
+                );
             }
             _ => {}
         }

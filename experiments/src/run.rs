@@ -236,7 +236,7 @@ pub fn run(args: &RunArgs) -> Result<PathBuf> {
         let mut slots = if sweep::times_structures(exp.kind) {
             cells.rows(e, exp)
         } else {
-            measure_other(e, exp, &pieces, &scenes, ctx.seed)?
+            measure_other(e, exp, &pieces, &scenes, ctx.seed, &dir)?
         };
         for r in slots.iter_mut().flatten().flatten() {
             r.commit = ctx.commit.clone();
@@ -496,13 +496,15 @@ fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
 }
 
 /// Runs the pieces of experiment `e` (`exp`, one that times kernels or renders rather
-/// than structures) that are in `pieces`; the other slots stay empty.
+/// than structures) that are in `pieces`; the other slots stay empty. Files beside the
+/// CSVs (render error images) go into `dir`, the run's staging directory.
 fn measure_other(
     e: usize,
     exp: &Experiment,
     pieces: &[Piece],
     scenes: &HashMap<String, Scene>,
     seed: u64,
+    dir: &Path,
 ) -> Result<Slots> {
     let mine: Vec<&Piece> = pieces.iter().filter(|p| p.experiment == e).collect();
     let bar = progress(mine.len() as u64, exp.kind.name());
@@ -514,7 +516,7 @@ fn measure_other(
             Kind::KernelPrecision | Kind::OffsetEpsilon => {
                 kernels::measure(scene, exp, p.threads, seed)?
             }
-            _ => renders::measure(scene, exp, p.threads, seed)?,
+            _ => renders::measure(scene, exp, p.threads, seed, dir)?,
         });
         bar.inc(1);
     }

@@ -117,9 +117,11 @@ pub struct Experiment {
     /// is timed on a prefix of the rays (the `sample` column).
     #[serde(default = "default_naive_tests")]
     pub naive_tests: u64,
-    /// Thread counts, for the builds as well as the tracing. When omitted (or empty): 1,
-    /// and for a `threads` experiment every count from 1 to the cores this process may
-    /// use, so that the same spec scales further on a bigger machine.
+    /// Thread counts, for the builds as well as the tracing. When omitted (or empty): 1;
+    /// for a `threads` experiment every count from 1 to the cores this process may use,
+    /// so that the same spec scales further on a bigger machine; for
+    /// `render-termination` those cores, since its renders trace in parallel tiles and
+    /// the study is of termination, not of scaling.
     #[serde(default)]
     pub threads: Vec<usize>,
     /// Processes each cell is timed in, one after another (structure experiments): the
@@ -179,11 +181,10 @@ fn default_naive_tests() -> u64 {
 }
 /// The thread counts of an experiment that gives none.
 fn default_threads(kind: Kind) -> Vec<usize> {
+    let cores = || std::thread::available_parallelism().map_or(1, |n| n.get());
     match kind {
-        Kind::Threads => {
-            let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-            (1..=cores).collect()
-        }
+        Kind::Threads => (1..=cores()).collect(),
+        Kind::RenderTermination => vec![cores().min(raylab_render::RenderOptions::MAX_THREADS)],
         _ => vec![1],
     }
 }
@@ -380,6 +381,13 @@ mod tests {
         let spec = Spec::parse(DEFAULT_SPEC, "the default suite").unwrap();
         assert_eq!(spec.suite, "default");
         assert!(spec.experiments.iter().any(|e| e.kind == Kind::Scaling));
+        // Renders of the termination study trace on every core unless the spec says.
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let renders = spec
+            .experiments
+            .iter()
+            .find(|e| e.kind == Kind::RenderTermination);
+        assert_eq!(renders.unwrap().threads, [cores]);
     }
 
     #[test]

@@ -27,13 +27,13 @@ ray_kinds = ["random"]
 rays = 100
 repeats = 1
 [[experiment]]
-kind = "time-vs-error"
+kind = "kernel-precision"
 scenes = ["builtin:spheres"]
 structures = ["naive"]
 rays = 200
 repeats = 1
 [[experiment]]
-kind = "render-error"
+kind = "render-termination"
 scenes = ["builtin:spheres"]
 structures = ["naive"]
 image_size = [24, 18]
@@ -68,8 +68,10 @@ fn run_writes_csv_json_plots_and_report_and_plot_redraws_them() {
         "scaling.csv",
         "scenes.csv",
         "sah-vs-measured.csv",
-        "time-vs-error.csv",
-        "render-error.csv",
+        "kernel-precision.csv",
+        "render-termination.csv",
+        "render-termination/spheres/depth=1,cutoff=0.1.png",
+        "render-termination/spheres/depth=16,cutoff=0.png",
         "ablation.csv",
         "ablation.png",
         "run.json",
@@ -115,6 +117,11 @@ fn run_writes_csv_json_plots_and_report_and_plot_redraws_them() {
     assert!(
         report.contains("Mismatches against naive over the whole run: **0**"),
         "{report}"
+    );
+    assert!(
+        report.contains("| 32 (reference) | 1e-7 |")
+            && report.contains("[png](render-termination/spheres/depth=4,cutoff=0.01.png)"),
+        "the termination table: {report}"
     );
     let json = std::fs::read_to_string(out.join("run.json")).unwrap();
     assert!(

@@ -38,7 +38,7 @@ rays = 200
 repeats = 2
 cell_seconds = 0
 [[experiment]]
-kind = "time-vs-error"
+kind = "kernel-precision"
 scenes = ["builtin:spheres"]
 structures = ["naive"]
 rays = 200
@@ -51,14 +51,22 @@ structures = ["naive"]
 image_size = [24, 18]
 repeats = 1
 cell_seconds = 0
+[[experiment]]
+kind = "render-termination"
+scenes = ["builtin:spheres"]
+structures = ["naive"]
+image_size = [24, 18]
+repeats = 1
+cell_seconds = 0
 "#;
 
-const CSVS: [&str; 5] = [
+const CSVS: [&str; 6] = [
     "scaling.csv",
     "scenes.csv",
     "sah-vs-measured.csv",
-    "time-vs-error.csv",
+    "kernel-precision.csv",
     "ablation.csv",
+    "render-termination.csv",
 ];
 
 /// Columns that name a row: the cell and what varies in it.
@@ -203,6 +211,20 @@ fn three_shards_merge_into_the_rows_of_one_run() {
     };
     assert_eq!(names(&merged), names(&whole));
     assert!(names(&merged).iter().any(|n| n.ends_with(".png")));
+    // The render error images, from the one part that rendered them.
+    let images = Path::new("render-termination/spheres");
+    let with_images: Vec<&PathBuf> = split
+        .parts
+        .iter()
+        .filter(|p| p.join(images).is_dir())
+        .collect();
+    assert_eq!(with_images.len(), 1, "one shard renders the scene");
+    assert_eq!(names(&merged.join(images)), names(&whole.join(images)));
+    assert_eq!(
+        names(&merged.join(images)),
+        names(&with_images[0].join(images))
+    );
+    assert!(names(&merged.join(images)).contains(&"depth=1,cutoff=0.1.png".to_owned()));
     let run = json(&merged.join("run.json"));
     assert_eq!(run["parts"].as_array().unwrap().len(), 3, "{run}");
     assert_eq!(run["hosts"].as_array().unwrap().len(), 1, "{run}");
@@ -241,10 +263,10 @@ fn merge_refuses_other_specs_other_commits_missing_and_repeated_shards() {
         "{e}"
     );
 
-    // Another spec of the same suite, time-vs-error alone: its one piece is shard 1's,
+    // Another spec of the same suite, kernel-precision alone: its one piece is shard 1's,
     // so its shard 2 is quick to run (and empty).
     let from = SPEC
-        .find("[[experiment]]\nkind = \"time-vs-error\"")
+        .find("[[experiment]]\nkind = \"kernel-precision\"")
         .unwrap();
     let to = SPEC.find("[[experiment]]\nkind = \"ablation\"").unwrap();
     let other = write(
@@ -277,7 +299,11 @@ fn merge_refuses_other_specs_other_commits_missing_and_repeated_shards() {
     std::fs::create_dir_all(&moved).unwrap();
     for entry in std::fs::read_dir(two).unwrap() {
         let entry = entry.unwrap();
-        std::fs::copy(entry.path(), moved.join(entry.file_name())).unwrap();
+        // The run's files only: the part is refused for its commit before any of its
+        // error images would be read.
+        if entry.path().is_file() {
+            std::fs::copy(entry.path(), moved.join(entry.file_name())).unwrap();
+        }
     }
     let mut run = json(&moved.join("run.json"));
     run["commit"] = "0123abc".into();
