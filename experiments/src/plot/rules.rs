@@ -15,6 +15,10 @@ pub const MAX_SERIES: usize = 8;
 /// two decades. Below it a linear axis shows differences more plainly.
 const LOG_RATIO: f64 = 100.0;
 
+/// The largest ratio of largest to smallest value that a linear axis of positive values
+/// draws from zero rather than from near its smallest value.
+const NARROW: f64 = 1.5;
+
 /// Where, in decades, the zero line sits below the smallest positive value on a log
 /// axis: far enough to read as apart from the data, near enough to waste little space.
 const FLOOR_GAP: f64 = 0.5;
@@ -75,6 +79,13 @@ impl AxisMap {
                 Some((lo, hi)) => Some((lo.min(v), hi.max(v))),
             })
             .unwrap_or((0.0, 1.0));
+        // Positive values that differ by less than half their size are drawn from zero,
+        // so that noise does not look like an effect.
+        let lo = if lo > 0.0 && hi <= NARROW * lo {
+            0.0
+        } else {
+            lo
+        };
         let (lo, hi) = if hi > lo {
             let pad = (hi - lo) * 0.06;
             // Data that cannot be negative gets no negative room worth a tick.
@@ -616,6 +627,13 @@ mod tests {
             labels,
             ["0", "0.05", "0.1", "0.15", "0.2", "0.25", "0.3", "0.35"]
         );
+        let times = AxisMap::new(&[0.54, 0.56, 0.59], &[]);
+        assert!(
+            times.range().start <= 0.0,
+            "a narrow spread is drawn from zero"
+        );
+        let times = AxisMap::new(&[11.0, 17.4], &[]);
+        assert!(times.range().start > 10.0, "a wide one is not");
         let threads: Vec<String> = AxisMap::new(&[1.0, 2.0], &[])
             .ticks()
             .iter()
