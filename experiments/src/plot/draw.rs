@@ -868,11 +868,13 @@ fn label_points<DB: DrawingBackend>(
         // Each cluster also keeps the box of its marks and intervals, which its label
         // goes beside.
         let mut clusters: Vec<(Box4, Box4, Vec<String>)> = Vec::new();
-        let labelled: Vec<(&Point, &String)> = s
+        // Left to right, so that a row grows from one end.
+        let mut labelled: Vec<(&Point, &String)> = s
             .points
             .iter()
             .filter_map(|p| Some((p, p.label.as_ref()?)))
             .collect();
+        labelled.sort_by(|a, b| xm.pos(a.0.x).total_cmp(&xm.pos(b.0.x)));
         for &(p, label) in &labelled {
             let (x, y) = px(p.x, p.y);
             let (l, r) = p

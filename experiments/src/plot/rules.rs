@@ -369,12 +369,12 @@ pub fn stretches(outlier: &[f64], others: &[f64]) -> bool {
     span(&mut outlier.iter().chain(others).copied()).is_some_and(|with| with - without >= 1.0)
 }
 
-/// Wraps `text` into lines of at most about `width` characters, breaking after commas or
-/// at spaces.
+/// Wraps `text` into lines of at most about `width` characters, breaking after commas,
+/// colons (between a structure and its parameters) or at spaces.
 pub fn wrap(text: &str, width: usize) -> Vec<String> {
     let mut lines = Vec::new();
     let mut line = String::new();
-    for word in text.split_inclusive([',', ' ']) {
+    for word in text.split_inclusive([',', ' ', ':']) {
         if !line.is_empty() && line.chars().count() + word.trim_end().chars().count() > width {
             lines.push(line.trim_end().to_owned());
             line.clear();
@@ -388,8 +388,9 @@ pub fn wrap(text: &str, width: usize) -> Vec<String> {
 }
 
 /// The last step before drawing, for every chart: a series zero in every row gets a
-/// note saying so, a chart where every series is zero becomes that note alone, and a
-/// chart with more than [`MAX_SERIES`] series splits into parts (`<stem>-1`, `-2`, ...).
+/// note saying so, a chart where every series is zero (or that has no point) becomes a
+/// note alone, and a chart with more than [`MAX_SERIES`] series splits into parts
+/// (`<stem>-1`, `-2`, ...).
 pub fn finish(stem: String, chart: Chart) -> Vec<(String, Chart)> {
     let parts = match chart {
         Chart::Xy(xy) => split_xy(xy).into_iter().map(Chart::Xy).collect(),
@@ -411,7 +412,7 @@ pub fn finish(stem: String, chart: Chart) -> Vec<(String, Chart)> {
         .collect()
 }
 
-/// Adds the notes of all-zero series, or turns an all-zero chart into a note.
+/// Adds the notes of all-zero series, or turns an all-zero (or empty) chart into a note.
 fn note_zeros(chart: Chart) -> Chart {
     match chart {
         Chart::Xy(mut xy) => {
@@ -421,6 +422,16 @@ fn note_zeros(chart: Chart) -> Chart {
                     .map(|s| (s.name.as_str(), s.points.iter().map(|p| p.y).collect())),
             );
             let drawn = xy.series.iter().filter(|s| !s.points.is_empty()).count();
+            if drawn == 0 {
+                // Empty axes would say nothing; the notes may say why (a render
+                // identical to its reference has no PSNR).
+                let mut notes = vec!["no row has a value for both axes".to_owned()];
+                notes.extend(xy.notes);
+                return Chart::Note {
+                    title: xy.title,
+                    notes,
+                };
+            }
             let all_zero =
                 drawn > 0 && zero.len() == drawn && xy.references.iter().all(|r| r.y == 0.0);
             if all_zero {
@@ -716,6 +727,7 @@ mod tests {
             ["builder=binned,", "bins=16,leaf=4,", "width=4"]
         );
         assert_eq!(wrap("short", 16), ["short"]);
+        assert_eq!(wrap("embree:robust=off", 10), ["embree:", "robust=off"]);
     }
 
     fn xy(series: Vec<Series>) -> Xy {
@@ -755,6 +767,11 @@ mod tests {
             panic!("a note");
         };
         assert_eq!(notes[0], "leak rate: 0 in all 24 rows (watertight, f64)");
+        let empty = xy(vec![Series::scatter("a", 0, Vec::new())]).note("why");
+        let [(_, Chart::Note { notes, .. })] = &finish("e".into(), Chart::Xy(empty))[..] else {
+            panic!("a note");
+        };
+        assert_eq!(notes[1], "why");
         let bars = Bars {
             title: "b".into(),
             y: Axis::lower("rays", ""),
