@@ -28,8 +28,13 @@ rays = 100
 repeats = 1
 [[experiment]]
 kind = "kernel-precision"
-scenes = ["builtin:spheres"]
-structures = ["naive"]
+scenes = ["builtin:icosphere?level=1"]
+rays = 200
+repeats = 1
+[[experiment]]
+kind = "offset-epsilon"
+scenes = ["builtin:contacts?level=0"]
+structures = ["bvh"]
 rays = 200
 repeats = 1
 [[experiment]]
@@ -69,6 +74,7 @@ fn run_writes_csv_json_plots_and_report_and_plot_redraws_them() {
         "scenes.csv",
         "sah-vs-measured.csv",
         "kernel-precision.csv",
+        "offset-epsilon.csv",
         "render-termination.csv",
         "render-termination/spheres/depth=1,cutoff=0.1.png",
         "render-termination/spheres/depth=16,cutoff=0.png",

@@ -39,8 +39,7 @@ repeats = 2
 cell_seconds = 0
 [[experiment]]
 kind = "kernel-precision"
-scenes = ["builtin:spheres"]
-structures = ["naive"]
+scenes = ["builtin:icosphere?level=1"]
 rays = 200
 repeats = 1
 cell_seconds = 0
