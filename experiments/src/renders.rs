@@ -688,22 +688,8 @@ mod tests {
 
     fn experiment(kind: Kind, image_size: [u32; 2]) -> Experiment {
         Experiment {
-            kind,
-            name: None,
-            scenes: vec![],
-            sizes: vec![],
-            structures: vec!["naive".into()],
-            ray_kinds: vec![],
-            rays: 1000,
             image_size,
-            repeats: 1,
-            cell_seconds: 0.0,
-            rel_to: "bvh".into(),
-            naive_tests: 1_000_000,
-            threads: vec![1],
-            blocks: 1,
-            pass_rays: 1,
-            block_rounds: 1,
+            ..crate::spec::tests::experiment(kind)
         }
     }
 
