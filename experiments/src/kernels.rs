@@ -629,12 +629,7 @@ mod tests {
             row("worse", "random", "wrong_prim_rate", 0.0, 30.0),
         ];
         let t = table(&rows);
-        let line = |k: &str| {
-            t.lines()
-                .find(|l| l.contains(&format!("| {k} |")))
-                .unwrap()
-                .to_owned()
-        };
+        let line = |k: &str| crate::report::table_line(&t, k);
         assert!(line("fast").ends_with("| front |"), "{t}");
         assert!(line("slow").ends_with("| front |"), "{t}");
         assert!(line("worse").ends_with("|  |"), "{t}");

@@ -624,12 +624,7 @@ mod tests {
             rows.push(row(offset, "inward", "tunnel_rate", missed, ms));
         }
         let t = table(&rows);
-        let line = |k: &str| {
-            t.lines()
-                .find(|l| l.contains(&format!("| {k} |")))
-                .unwrap()
-                .to_owned()
-        };
+        let line = |k: &str| crate::report::table_line(&t, k);
         assert!(line("a").ends_with("| front |"), "{t}");
         assert!(line("b").ends_with("| least error, front |"), "{t}");
         assert!(line("c").ends_with("|  |"), "{t}");

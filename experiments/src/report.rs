@@ -383,6 +383,16 @@ pub fn render(p: &Provenance, sections: &[Section], elapsed: Duration) -> String
     out
 }
 
+/// The line of a Markdown `table` that has a cell holding exactly `key`.
+#[cfg(test)]
+pub(crate) fn table_line(table: &str, key: &str) -> String {
+    table
+        .lines()
+        .find(|l| l.contains(&format!("| {key} |")))
+        .unwrap_or_else(|| panic!("no line for {key} in\n{table}"))
+        .to_owned()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
