@@ -22,8 +22,12 @@ fn naive_agrees_with_the_f64_reference() {
                     RefOutcome::Disagree(why) => panic!("{name} {kind} ray {i} {ray:?}: {why}"),
                 }
             }
+            // `contacts` is made of near-ties (a box standing on the floor's plane, slabs
+            // down to 1e-5 thick), so ambiguity is its point there; its unambiguous rays
+            // are still checked above.
+            let adversarial = name.starts_with("builtin:contacts");
             assert!(
-                ambiguous * 100 <= rays.len(),
+                adversarial || ambiguous * 100 <= rays.len(),
                 "{name} {kind}: {ambiguous} of {} rays ambiguous",
                 rays.len()
             );
