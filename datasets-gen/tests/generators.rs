@@ -172,7 +172,8 @@ fn the_teapot_mirror_box_is_closed() {
     assert!(s.lights.iter().all(|l| inside(l.position)));
     let hits = |ray: &Ray| {
         let prepared = PreparedRay::new(ray);
-        (0..s.prims.len() as u32).any(|id| s.prims.intersect(id, &prepared).is_some())
+        (0..s.prims.len() as u32)
+            .any(|id| s.prims.hits_any(id, &prepared, &mut raylab_geom::NoStats))
     };
     let mut rng = Pcg64Mcg::seed_from_u64(3);
     let mut unit = || loop {

@@ -26,7 +26,7 @@ use rand_pcg::Pcg64Mcg;
 use raylab_accel::{AccelConfig, Accelerator, AnyAccel, Built, NoStats, PrimitiveSet};
 use raylab_geom::optics::refract;
 use raylab_geom::{
-    DVec3, Hit, PrimRef, Ray, Sphere, Triangle, Vec3, offset_fixed, offset_ray_origin, reference,
+    DVec3, Hit, Ray, Sphere, Triangle, Vec3, offset_fixed, offset_ray_origin, reference,
 };
 use raylab_scene::{RayKind, Scene, generate_rays};
 use rayon::prelude::*;
@@ -143,14 +143,11 @@ fn spawns(
         let Some(h) = accel.closest_hit(ray, &mut NoStats) else {
             continue;
         };
-        let t_exact = match prims.get(h.prim) {
-            PrimRef::Triangle(t) => reference::triangle(t, ray).t,
-            PrimRef::Sphere(s) => reference::sphere(s, ray).t,
-        };
+        let t_exact = reference::primitive(prims, h.prim, ray).t;
         let Some(t_exact) = t_exact else { continue };
         let exact = ray.origin.as_dvec3() + ray.dir.as_dvec3() * t_exact;
         let point = prims.hit_point(ray, &h);
-        let n = prims.normal(&h, point);
+        let n = prims.normal(ray, &h, point);
         let side = if n.dot(ray.dir) < 0.0 { n } else { -n };
         let d = ray.dir.normalize();
         let spawn = |dir| Spawn {

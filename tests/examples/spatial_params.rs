@@ -42,6 +42,7 @@ fn stadium() -> Scene {
         name: "stadium".into(),
         prims: PrimitiveSet::new(tris, vec![]).unwrap(),
         prim_materials: vec![0; n],
+        object_materials: Vec::new(),
         planes: vec![],
         materials: vec![Material::matte(Vec3::splat(0.7))],
         lights: vec![PointLight {

@@ -33,6 +33,8 @@ pub enum AnyAccel<'p> {
     ObvhsBvh2(ObvhsBvh2<'p>),
     #[cfg(feature = "embree")]
     Embree(crate::embree::Embree<'p>),
+    /// A top level over instances and a bottom level per object.
+    TwoLevel(Box<crate::two_level::TwoLevel>),
     /// A structure registered outside this crate.
     Dyn(Box<dyn DynAccel + 'p>),
 }
@@ -67,10 +69,19 @@ pub struct BuildError {
 
 impl<'p> AnyAccel<'p> {
     /// Builds the configured structure over `prims` through its registry entry, and
-    /// times the build.
+    /// times the build. Over a set with instances, a structure that is not two-level
+    /// already is built as both levels of one (`kd-sah` as
+    /// `two-level:top=kd-sah,bottom=kd-sah`), since a structure alone would answer each
+    /// instance by testing all of its object.
     pub fn build(config: &AccelConfig, prims: &'p PrimitiveSet) -> Result<Built<'p>, BuildError> {
         let start = Instant::now();
-        let accel = (config.entry().build)(config, prims).map_err(|reason| BuildError {
+        let accel = if prims.has_instances() && !config.is_two_level() {
+            crate::two_level::TwoLevel::build(prims, config, config)
+                .map(|t| AnyAccel::TwoLevel(Box::new(t)))
+        } else {
+            (config.entry().build)(config, prims)
+        }
+        .map_err(|reason| BuildError {
             structure: config.label(),
             reason,
         })?;
@@ -167,6 +178,7 @@ macro_rules! dispatch {
             AnyAccel::ObvhsBvh2($a) => $body,
             #[cfg(feature = "embree")]
             AnyAccel::Embree($a) => $body,
+            AnyAccel::TwoLevel($a) => $body,
             AnyAccel::Dyn($d) => $dyn_body,
         }
     };

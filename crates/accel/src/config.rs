@@ -12,7 +12,7 @@ use crate::registry::{Entry, ParamKind, ParamSpec, Registry};
 use std::fmt;
 
 /// The value of one parameter, of its spec's [`ParamKind`].
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum ParamValue {
     /// [`ParamKind::Int`], or a number given to [`ParamKind::IntOrAuto`].
     Int(i64),
@@ -22,8 +22,11 @@ pub enum ParamValue {
     Float(f32),
     /// [`ParamKind::Switch`].
     Switch(bool),
-    /// [`ParamKind::Choice`]: one of its names.
+    /// [`ParamKind::Choice`]: one of its names; a [`ParamKind::Structure`]'s default
+    /// (a structure with its own defaults).
     Choice(&'static str),
+    /// [`ParamKind::Structure`]: a structure with its parameters.
+    Structure(Box<AccelConfig>),
     /// A parameter that does not apply to this config (see [`ParamSpec::only_when`]).
     Unused,
 }
@@ -36,6 +39,7 @@ impl fmt::Display for ParamValue {
             ParamValue::Float(v) => write!(f, "{v}"),
             ParamValue::Switch(on) => f.write_str(if *on { "on" } else { "off" }),
             ParamValue::Choice(name) => f.write_str(name),
+            ParamValue::Structure(c) => f.write_str(&c.level_label()),
             ParamValue::Unused => Ok(()),
         }
     }
@@ -125,7 +129,7 @@ impl AccelConfig {
             })?;
             values.push(match value {
                 Some(v) => v,
-                None if applies => spec.default,
+                None if applies => spec.default_value(),
                 None => ParamValue::Unused,
             });
         }
@@ -146,6 +150,11 @@ impl AccelConfig {
     /// Whether this is the reference structure, which the runners time on a sample.
     pub fn is_naive(&self) -> bool {
         self.entry.name == "naive"
+    }
+
+    /// Whether this is a two-level structure, whose levels are parameters.
+    pub fn is_two_level(&self) -> bool {
+        self.entry.name == crate::registry::TWO_LEVEL
     }
 
     /// False for a structure that answers with its own kernels (Embree), whose answers
@@ -178,22 +187,46 @@ impl AccelConfig {
         }
     }
 
-    fn value(&self, key: &str) -> ParamValue {
+    fn value(&self, key: &str) -> &ParamValue {
         let i = self
             .entry
             .params
             .iter()
             .position(|s| s.key == key)
             .unwrap_or_else(|| panic!("{} declares no parameter '{key}'", self.entry.name));
-        self.values[i]
+        &self.values[i]
+    }
+
+    /// How a structure parameter prints: the name, then only the parameters that differ
+    /// from their defaults, each after a `/` (`kd-sah/ci=1.5`), so that a level inside
+    /// another structure's parameter list stays readable and parses back.
+    fn level_label(&self) -> String {
+        let mut out = self.name().to_owned();
+        for (spec, v) in self.entry.params.iter().zip(&self.values) {
+            if *v != ParamValue::Unused && *v != spec.default_value() {
+                out.push_str(&format!("/{}={v}", spec.key));
+            }
+        }
+        out
+    }
+
+    /// A structure parameter (a level of a two-level structure).
+    pub fn structure(&self, key: &str) -> AccelConfig {
+        match self.value(key) {
+            ParamValue::Structure(c) => (**c).clone(),
+            v => panic!(
+                "{}: parameter '{key}' is {v:?}, not a structure",
+                self.name()
+            ),
+        }
     }
 
     /// An integer parameter (its declared range was checked when parsing). Panics when
     /// the entry declares no such integer: a programming error in its build function.
     pub fn int(&self, key: &str) -> i64 {
-        match self.value(key) {
+        match *self.value(key) {
             ParamValue::Int(v) => v,
-            v => panic!(
+            ref v => panic!(
                 "{}: parameter '{key}' is {v:?}, not an integer",
                 self.name()
             ),
@@ -202,32 +235,32 @@ impl AccelConfig {
 
     /// An integer-or-`auto` parameter: `None` for `auto`.
     pub fn int_or_auto(&self, key: &str) -> Option<i64> {
-        match self.value(key) {
+        match *self.value(key) {
             ParamValue::Int(v) => Some(v),
             ParamValue::Auto => None,
-            v => panic!("{}: parameter '{key}' is {v:?}, not int|auto", self.name()),
+            ref v => panic!("{}: parameter '{key}' is {v:?}, not int|auto", self.name()),
         }
     }
 
     pub fn float(&self, key: &str) -> f32 {
-        match self.value(key) {
+        match *self.value(key) {
             ParamValue::Float(v) => v,
-            v => panic!("{}: parameter '{key}' is {v:?}, not a float", self.name()),
+            ref v => panic!("{}: parameter '{key}' is {v:?}, not a float", self.name()),
         }
     }
 
     pub fn switch(&self, key: &str) -> bool {
-        match self.value(key) {
+        match *self.value(key) {
             ParamValue::Switch(v) => v,
-            v => panic!("{}: parameter '{key}' is {v:?}, not on|off", self.name()),
+            ref v => panic!("{}: parameter '{key}' is {v:?}, not on|off", self.name()),
         }
     }
 
     /// A choice parameter: the chosen name, one of those its spec lists.
     pub fn choice(&self, key: &str) -> &'static str {
-        match self.value(key) {
+        match *self.value(key) {
             ParamValue::Choice(v) => v,
-            v => panic!("{}: parameter '{key}' is {v:?}, not a choice", self.name()),
+            ref v => panic!("{}: parameter '{key}' is {v:?}, not a choice", self.name()),
         }
     }
 }
@@ -292,11 +325,43 @@ impl ParamKind {
                 .find(|n| **n == s)
                 .map(|n| ParamValue::Choice(n))
                 .ok_or_else(|| format!("valid: {}", names.join(", "))),
+            ParamKind::Structure => {
+                // `kd-sah/ci=1.5/ct=1` is `kd-sah:ci=1.5,ct=1`: the separators of a
+                // whole `--accel` list cannot appear inside one of its parameters.
+                let text = s.replacen('/', ":", 1).replace('/', ",");
+                let config = Registry::builtin()
+                    .parse(&text)
+                    .map_err(|e| e.to_string())?;
+                if config
+                    .entry
+                    .params
+                    .iter()
+                    .any(|p| matches!(p.kind, ParamKind::Structure))
+                {
+                    return Err(format!(
+                        "{} cannot be a level: instances inside objects nest by themselves",
+                        config.name()
+                    ));
+                }
+                Ok(ParamValue::Structure(Box::new(config)))
+            }
         }
     }
 }
 
 impl ParamSpec {
+    /// The value a config takes when the key is not given: the declared default, with a
+    /// structure's name (the only default a `static` can hold) made the structure.
+    pub fn default_value(&self) -> ParamValue {
+        match (&self.kind, &self.default) {
+            (ParamKind::Structure, ParamValue::Choice(name)) => self
+                .kind
+                .parse(name)
+                .expect("a structure default names a registered structure"),
+            (_, v) => v.clone(),
+        }
+    }
+
     /// The range or choices in words, for `raylab scenes`-style listings and errors.
     pub fn describe(&self) -> String {
         let range = match self.kind {
@@ -313,6 +378,7 @@ impl ParamSpec {
             }
             ParamKind::Switch => "on|off".into(),
             ParamKind::Choice(names) => names.join("|"),
+            ParamKind::Structure => "a structure, parameters after '/'".into(),
         };
         format!("{}={} ({range})", self.key, self.default)
     }

@@ -88,6 +88,9 @@ pub struct Embree<'p> {
 impl<'p> Embree<'p> {
     /// Builds over `prims` with `config`, or returns Embree's error.
     pub fn build(prims: &'p PrimitiveSet, config: EmbreeConfig) -> Result<Self, String> {
+        if prims.has_instances() {
+            return Err("Embree holds triangles and spheres here, not instances: it can be a bottom level over objects without instances".into());
+        }
         let tris: Vec<[[f32; 3]; 3]> = prims
             .triangles()
             .iter()

@@ -21,9 +21,11 @@ pub mod registry;
 pub mod sah;
 pub mod simd;
 mod spatial;
-pub mod stats;
+#[cfg(test)]
+mod stats_tests;
 #[cfg(test)]
 mod testing;
+pub mod two_level;
 pub mod verify;
 
 pub use accelerator::{Accelerator, BuildInfo};
@@ -33,7 +35,7 @@ pub use kdtree::{KdLimits, KdSplit, KdTree, SahCosts};
 // The primitive set and the parameter parser live in raylab-geom (scene data, not
 // algorithms); re-exported so that a structure's code and its users name them in one place.
 pub use raylab_geom::{ParamError, Params, PreparedRay, PrimRef, PrimitiveError, PrimitiveSet};
-pub use raylab_geom::{clip, params, prims};
+pub use raylab_geom::{clip, params, prims, stats};
 pub use registry::{Entry, ParamKind, ParamSpec, Registry};
 pub use sah::{SahConstants, SahNode, tree_cost};
 pub use simd::{Isa, Job, Simd};

@@ -21,46 +21,13 @@ impl<'p> Naive<'p> {
     }
 }
 
-/// The closest hit over every primitive in id order: naive's query, and the exact
-/// fallback of structures for rays beyond what their margins cover.
-pub(crate) fn closest_exhaustive<S: Stats>(
-    prims: &PrimitiveSet,
-    pr: &PreparedRay,
-    stats: &mut S,
-) -> Option<Hit> {
-    let mut best = None;
-    for id in 0..prims.len() as u32 {
-        stats.prim_tested();
-        if let Some(h) = prims.intersect(id, pr) {
-            Hit::keep_closest(&mut best, h);
-        }
-    }
-    best
-}
-
-/// Every hit over every primitive in id order, until `f` breaks.
-pub(crate) fn each_exhaustive<S: Stats>(
-    prims: &PrimitiveSet,
-    pr: &PreparedRay,
-    stats: &mut S,
-    f: &mut impl FnMut(Hit) -> ControlFlow<()>,
-) -> ControlFlow<()> {
-    for id in 0..prims.len() as u32 {
-        stats.prim_tested();
-        if let Some(h) = prims.intersect(id, pr) {
-            f(h)?;
-        }
-    }
-    ControlFlow::Continue(())
-}
-
 impl Accelerator for Naive<'_> {
     fn prims(&self) -> &PrimitiveSet {
         self.prims
     }
 
     fn closest_hit<S: Stats>(&self, ray: &Ray, stats: &mut S) -> Option<Hit> {
-        closest_exhaustive(self.prims, &PreparedRay::new(ray), stats)
+        self.prims.closest_exhaustive(&PreparedRay::new(ray), stats)
     }
 
     fn for_each_hit<S: Stats, F: FnMut(Hit) -> ControlFlow<()>>(
@@ -69,7 +36,8 @@ impl Accelerator for Naive<'_> {
         stats: &mut S,
         mut f: F,
     ) -> ControlFlow<()> {
-        each_exhaustive(self.prims, &PreparedRay::new(ray), stats, &mut f)
+        self.prims
+            .each_exhaustive(&PreparedRay::new(ray), stats, &mut f)
     }
 
     fn info(&self) -> BuildInfo {

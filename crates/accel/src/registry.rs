@@ -46,7 +46,7 @@ pub struct Entry {
 }
 
 /// One parameter of an [`Entry`].
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct ParamSpec {
     /// The key in `name:key=value`.
     pub key: &'static str,
@@ -91,6 +91,9 @@ pub enum ParamKind {
     Switch,
     /// One of these names.
     Choice(&'static [&'static str]),
+    /// A registered structure with its parameters, written `name/k=v/k=v` (the levels of
+    /// `two-level`).
+    Structure,
 }
 
 /// A set of registered structures: the built-in ones ([`Registry::builtin`]), plus any
@@ -189,10 +192,12 @@ impl Registry {
     /// comparison of speed includes and the conformance suite cannot.
     pub fn every(&self) -> Vec<AccelConfig> {
         let mut out = self.all();
+        // Two-level is left out: over a scene with instances every structure is built
+        // as one, and over one without it would repeat its top level.
         out.extend(
             self.entries
                 .iter()
-                .filter(|e| !e.in_all)
+                .filter(|e| !e.in_all && e.name != TWO_LEVEL)
                 .map(|e| AccelConfig::from_params(*e, "").expect("registered defaults parse")),
         );
         out
@@ -230,25 +235,28 @@ const LEAF_AT_LEAST_1: ParamKind = ParamKind::Int {
     max: i64::MAX,
 };
 
+/// The depth limit of the k-d trees.
+const KD_MAX_DEPTH: ParamSpec = ParamSpec {
+    key: "max_depth",
+    default: ParamValue::Auto,
+    // The traversal stack holds one entry per level.
+    kind: ParamKind::IntOrAuto {
+        min: 0,
+        max: kdtree::MAX_DEPTH_LIMIT as i64,
+    },
+    only_when: None,
+};
+
+/// The leaf size of the k-d trees.
+const KD_LEAF: ParamSpec = ParamSpec {
+    key: "leaf",
+    default: ParamValue::Int(KdLimits::DEFAULT.leaf as i64),
+    kind: LEAF_AT_LEAST_1,
+    only_when: None,
+};
+
 /// The depth limit and leaf size of the k-d trees.
-const KD_LIMITS: [ParamSpec; 2] = [
-    ParamSpec {
-        key: "max_depth",
-        default: ParamValue::Auto,
-        // The traversal stack holds one entry per level.
-        kind: ParamKind::IntOrAuto {
-            min: 0,
-            max: kdtree::MAX_DEPTH_LIMIT as i64,
-        },
-        only_when: None,
-    },
-    ParamSpec {
-        key: "leaf",
-        default: ParamValue::Int(KdLimits::DEFAULT.leaf as i64),
-        kind: LEAF_AT_LEAST_1,
-        only_when: None,
-    },
-];
+const KD_LIMITS: [ParamSpec; 2] = [KD_MAX_DEPTH, KD_LEAF];
 
 const KD_COST: ParamKind = ParamKind::Float {
     min: 0.0,
@@ -262,6 +270,9 @@ const OBVHS_PRESET: [ParamSpec; 1] = [ParamSpec {
     kind: ParamKind::Choice(&Preset::NAMES),
     only_when: None,
 }];
+
+/// The name of the two-level structure.
+pub const TWO_LEVEL: &str = "two-level";
 
 /// The structures that ship with raylab, in `all` order.
 pub const BUILTIN: &[Entry] = &[
@@ -403,8 +414,8 @@ pub const BUILTIN: &[Entry] = &[
                 },
                 only_when: None,
             },
-            KD_LIMITS[0],
-            KD_LIMITS[1],
+            KD_MAX_DEPTH,
+            KD_LEAF,
         ],
         forms: &[],
         in_all: true,
@@ -550,6 +561,33 @@ pub const BUILTIN: &[Entry] = &[
                 robust: c.switch("robust"),
             };
             crate::embree::Embree::build(prims, config).map(AnyAccel::Embree)
+        },
+    },
+    Entry {
+        name: TWO_LEVEL,
+        summary: "a structure over instances and one per object, each from this list (the ray carried into each object's frame)",
+        params: &[
+            ParamSpec {
+                key: "top",
+                default: ParamValue::Choice("bvh"),
+                kind: ParamKind::Structure,
+                only_when: None,
+            },
+            ParamSpec {
+                key: "bottom",
+                default: ParamValue::Choice("bvh"),
+                kind: ParamKind::Structure,
+                only_when: None,
+            },
+        ],
+        forms: &[],
+        // Over a set without instances it is its top level alone, and over one with
+        // instances every structure is built as one (`AnyAccel::build`).
+        in_all: false,
+        own_kernels: true,
+        build: |c, prims| {
+            crate::two_level::TwoLevel::build(prims, &c.structure("top"), &c.structure("bottom"))
+                .map(|t| AnyAccel::TwoLevel(Box::new(t)))
         },
     },
 ];

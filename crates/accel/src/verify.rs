@@ -3,7 +3,7 @@
 //! the test suite and the tools agree on "the same" and on "wrong".
 
 use crate::accelerator::Accelerator;
-use crate::prims::{PrimRef, PrimitiveSet};
+use crate::prims::PrimitiveSet;
 use crate::stats::NoStats;
 use raylab_geom::{Hit, Ray, reference};
 use std::ops::ControlFlow;
@@ -115,15 +115,13 @@ pub enum RefOutcome {
 const AMBIGUOUS_MARGIN: f64 = 1e-4;
 
 fn reference_hit(prims: &PrimitiveSet, id: u32, ray: &Ray) -> reference::RefHit {
-    match prims.get(id) {
-        PrimRef::Triangle(t) => reference::triangle(t, ray),
-        PrimRef::Sphere(s) => reference::sphere(s, ray),
-    }
+    reference::primitive(prims, id, ray)
 }
 
-/// Compares `got` (an f32 closest hit over all of `prims`) with the f64 reference.
+/// Compares `got` (an f32 closest hit over all of `prims`) with the f64 reference, which
+/// tests every primitive of the flattened scene ([`reference::primitive`]).
 pub fn check_reference(prims: &PrimitiveSet, ray: &Ray, got: Option<Hit>) -> RefOutcome {
-    let refs: Vec<_> = (0..prims.len() as u32)
+    let refs: Vec<_> = (0..prims.flat_len() as u32)
         .map(|id| (id, reference_hit(prims, id, ray)))
         .collect();
     let best = refs

@@ -64,14 +64,7 @@ pub fn clip_triangle_bounds(tri: &Triangle, clip: &Aabb) -> Aabb {
         .fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), p| {
             (lo.min(*p), hi.max(*p))
         });
-    let down = |x: f64| {
-        let f = x as f32;
-        if (f as f64) > x { f.next_down() } else { f }
-    };
-    let up = |x: f64| {
-        let f = x as f32;
-        if (f as f64) < x { f.next_up() } else { f }
-    };
+    let (down, up) = (crate::float::round_down, crate::float::round_up);
     let out = Aabb::new(
         glam::Vec3::new(down(lo.x), down(lo.y), down(lo.z)),
         glam::Vec3::new(up(hi.x), up(hi.y), up(hi.z)),

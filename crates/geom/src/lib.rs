@@ -24,6 +24,8 @@ pub mod query;
 pub mod ray;
 pub mod reference;
 pub mod sphere;
+pub mod stats;
+pub mod transform;
 pub mod triangle;
 
 pub use aabb::Aabb;
@@ -32,8 +34,13 @@ pub use hit::Hit;
 pub use offset::{offset_fixed, offset_ray_origin};
 pub use params::{ParamError, Params};
 pub use plane::Plane;
-pub use prims::{PreparedRay, PrimRef, PrimitiveError, PrimitiveSet};
+pub use prims::{
+    Exhaustive, Flattened, Instance, Located, Object, PreparedRay, PrimRef, PrimitiveError,
+    PrimitiveSet,
+};
 pub use query::ClosestHit;
 pub use ray::{Ray, RayError};
 pub use sphere::Sphere;
+pub use stats::{Counted, Counters, NoStats, Stats};
+pub use transform::{Transform, TransformError};
 pub use triangle::{Triangle, TriangleKernel};

@@ -4,6 +4,7 @@
 //! triangle edge, a sphere's silhouette), so a test can tell a wrong f32 answer from an
 //! ambiguous case where rounding may honestly go either way.
 
+use crate::prims::{PrimRef, PrimitiveSet};
 use crate::ray::Ray;
 use crate::sphere::Sphere;
 use crate::triangle::Triangle;
@@ -144,6 +145,29 @@ pub fn sphere(s: &Sphere, ray: &Ray) -> RefHit {
         None
     };
     RefHit { t, margin }
+}
+
+/// The f64 reference of the primitive a hit id names, wherever it is: a triangle inside
+/// an instance is tested where its flattened copy lies (its vertices mapped as
+/// [`PrimitiveSet::flatten`] maps them), a sphere under a uniform scale where it lies, and
+/// an ellipsoid (a sphere under a non-uniform scale) in its object's frame against the
+/// ray carried there in f32, which keeps `t`.
+pub fn primitive(prims: &PrimitiveSet, prim: u32, ray: &Ray) -> RefHit {
+    match prims.resolve(prim) {
+        (PrimRef::Triangle(t), None) => triangle(t, ray),
+        (PrimRef::Sphere(s), None) => sphere(s, ray),
+        (PrimRef::Triangle(t), Some(xf)) => triangle(
+            &Triangle {
+                v: t.v.map(|p| xf.point_to_world(p)),
+            },
+            ray,
+        ),
+        (PrimRef::Sphere(s), Some(xf)) => match xf.uniform_scale() {
+            Some(k) => sphere(&Sphere::new(xf.point_to_world(s.center), s.radius * k), ray),
+            None => sphere(s, &xf.ray_to_local(ray)),
+        },
+        (PrimRef::Instance(_), _) => unreachable!("resolve descends into instances"),
+    }
 }
 
 #[cfg(test)]

@@ -27,16 +27,8 @@ impl Sphere {
     #[inline]
     pub fn bounds(&self) -> Aabb {
         let r = self.radius as f64;
-        let down = |c: f32| {
-            let exact = c as f64 - r;
-            let f = exact as f32;
-            if f as f64 > exact { f.next_down() } else { f }
-        };
-        let up = |c: f32| {
-            let exact = c as f64 + r;
-            let f = exact as f32;
-            if (f as f64) < exact { f.next_up() } else { f }
-        };
+        let down = |c: f32| crate::float::round_down(c as f64 - r);
+        let up = |c: f32| crate::float::round_up(c as f64 + r);
         Aabb::new(self.center.map(down), self.center.map(up))
     }
 

@@ -81,10 +81,10 @@ impl<A: Accelerator> Tracer<'_, A> {
             }
         }
         if flow.is_continue() {
-            let prim_materials = &self.scene.prim_materials;
+            let scene = self.scene;
             flow = self
                 .accel
-                .for_each_hit(&ray, work, |h| visit(prim_materials[h.prim as usize]));
+                .for_each_hit(&ray, work, |h| visit(scene.material_of(h.prim)));
         }
         if opaque {
             if flow.is_break() {

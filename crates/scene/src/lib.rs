@@ -17,4 +17,4 @@ pub use camera::Camera;
 pub use load::{LoadError, load_file};
 pub use material::{Material, PointLight};
 pub use rays::{RayKind, generate_rays};
-pub use scene::{Scene, SceneError, ScenePlane, SurfaceHit};
+pub use scene::{INHERIT, ObjectMaterials, Scene, SceneError, ScenePlane, SurfaceHit};

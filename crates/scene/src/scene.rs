@@ -3,7 +3,18 @@
 use crate::camera::Camera;
 use crate::material::{Material, PointLight};
 use glam::Vec3;
-use raylab_geom::{Hit, Plane, PrimitiveSet, Ray};
+use raylab_geom::{Hit, Located, Plane, PrimitiveSet, Ray};
+
+/// The material index of an instance that keeps its object's own materials.
+pub const INHERIT: u32 = u32::MAX;
+
+/// Material indices of an object's primitives, by the object's structure ids (its
+/// instances' may be [`INHERIT`]), and of the objects it places in turn.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ObjectMaterials {
+    pub prims: Vec<u32>,
+    pub objects: Vec<ObjectMaterials>,
+}
 
 /// An unbounded plane with a material; planes are tested beside the accelerator, never
 /// inside it, because no finite structure can bound them.
@@ -21,8 +32,12 @@ pub struct Scene {
     pub name: String,
     /// The primitives every structure is built over.
     pub prims: PrimitiveSet,
-    /// Material index of each primitive, by primitive id.
+    /// Material index of each primitive, by structure id: triangles, spheres, then one
+    /// per instance ([`INHERIT`] for an instance that keeps its object's materials).
+    /// [`Scene::material_of`] looks up a hit's.
     pub prim_materials: Vec<u32>,
+    /// Materials of each object that instances place, indices into `materials`.
+    pub object_materials: Vec<ObjectMaterials>,
     pub planes: Vec<ScenePlane>,
     /// Materials referred to by index.
     pub materials: Vec<Material>,
@@ -83,11 +98,21 @@ impl Scene {
             });
         }
         let count = self.materials.len();
+        let direct = self.prims.triangles().len() + self.prims.spheres().len();
+        let inherits = |m: &(usize, &u32)| m.0 >= direct && *m.1 == INHERIT;
+        fn object_indices(o: &ObjectMaterials) -> Vec<u32> {
+            let mut out: Vec<u32> = o.prims.iter().copied().filter(|&m| m != INHERIT).collect();
+            out.extend(o.objects.iter().flat_map(object_indices));
+            out
+        }
         let bad = self
             .prim_materials
             .iter()
-            .copied()
+            .enumerate()
+            .filter(|m| !inherits(m))
+            .map(|(_, &m)| m)
             .chain(self.planes.iter().map(|p| p.material))
+            .chain(self.object_materials.iter().flat_map(object_indices))
             .find(|&m| m as usize >= count);
         match bad {
             Some(index) => Err(SceneError::MaterialIndex { index, count }),
@@ -104,8 +129,8 @@ impl Scene {
                 t: h.t,
                 prim: Some(h.prim),
                 point,
-                normal: self.prims.normal(&h, point),
-                material: self.prim_materials[h.prim as usize],
+                normal: self.prims.normal(ray, &h, point),
+                material: self.material_of(h.prim),
             }
         });
         for p in &self.planes {
@@ -122,6 +147,31 @@ impl Scene {
             }
         }
         best
+    }
+
+    /// The material of the primitive a hit names: its own, its instance's, or, for an
+    /// instance that inherits, its object's, however deep.
+    pub fn material_of(&self, prim: u32) -> u32 {
+        let (mut set, mut mats, mut objects) =
+            (&self.prims, &self.prim_materials, &self.object_materials);
+        let mut prim = prim;
+        loop {
+            match set.locate(prim) {
+                Located::Direct(id) => return mats[id as usize],
+                Located::Instance { instance, local } => {
+                    let direct = set.triangles().len() + set.spheres().len();
+                    let m = mats[direct + instance as usize];
+                    if m != INHERIT {
+                        return m;
+                    }
+                    let object = set.instance(instance).object as usize;
+                    set = &set.objects()[object];
+                    mats = &objects[object].prims;
+                    objects = &objects[object].objects;
+                    prim = local;
+                }
+            }
+        }
     }
 
     /// Number of degenerate (zero-area) triangles: kept, because the kernels guarantee

@@ -457,11 +457,7 @@ fn judge_all(prims: &PrimitiveSet, rays: &[Ray], expected: &[Answers]) -> Vec<(b
 fn judge(prims: &PrimitiveSet, ray: &Ray, got: Option<Hit>) -> (bool, Option<f64>) {
     let ok = !matches!(check_reference(prims, ray, got), RefOutcome::Disagree(_));
     let err = got.and_then(|g| {
-        let reference = match prims.get(g.prim) {
-            raylab_accel::PrimRef::Triangle(t) => reference::triangle(t, ray),
-            raylab_accel::PrimRef::Sphere(s) => reference::sphere(s, ray),
-        };
-        reference
+        reference::primitive(prims, g.prim, ray)
             .t
             .map(|rt| (g.t as f64 - rt).abs() / rt.abs().max(f64::MIN_POSITIVE))
     });

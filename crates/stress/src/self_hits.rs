@@ -92,7 +92,7 @@ fn secondaries(
     };
     let p = prims.hit_point(primary, &h);
     let dir = primary.dir.normalize();
-    let mut n = prims.normal(&h, p);
+    let mut n = prims.normal(primary, &h, p);
     if n.dot(dir) > 0.0 {
         n = -n;
     }

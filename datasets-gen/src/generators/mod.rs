@@ -142,6 +142,7 @@ impl Built {
             camera: self.camera.unwrap_or_else(|| Camera::framing(&frame)),
             prims,
             prim_materials,
+            object_materials: Vec::new(),
             planes: self.planes,
             materials: self.materials,
             lights,

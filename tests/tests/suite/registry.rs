@@ -29,7 +29,7 @@ impl Accelerator for ReverseNaive<'_> {
         let mut best: Option<Hit> = None;
         for id in (0..self.prims.len() as u32).rev() {
             stats.prim_tested();
-            if let Some(h) = self.prims.intersect(id, &pr)
+            if let Some(h) = self.prims.intersect(id, &pr, stats)
                 && best.is_none_or(|b| h.is_closer_than(&b))
             {
                 best = Some(h);
@@ -50,9 +50,7 @@ impl Accelerator for ReverseNaive<'_> {
         let pr = PreparedRay::new(ray);
         for id in (0..self.prims.len() as u32).rev() {
             stats.prim_tested();
-            if let Some(h) = self.prims.intersect(id, &pr) {
-                f(h)?;
-            }
+            self.prims.each_hit(id, &pr, stats, &mut f)?;
         }
         ControlFlow::Continue(())
     }

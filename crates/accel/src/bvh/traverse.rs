@@ -181,8 +181,10 @@ impl<'a> Leaf<'a> {
     /// Tests every primitive of the leaf against `pr`, calling `hit` with each hit:
     /// triangles four at a time from the blocks when the form has them and the set uses
     /// the watertight kernel (the lane kernel is that kernel), everything else by id.
+    ///
+    /// `EVERY` asks an instance for every hit of its object, not only its closest.
     #[inline(always)]
-    pub fn intersect<S: Stats>(
+    pub fn intersect<S: Stats, const EVERY: bool>(
         self,
         prims: &PrimitiveSet,
         pr: &PreparedRay,
@@ -191,7 +193,7 @@ impl<'a> Leaf<'a> {
     ) -> ControlFlow<()> {
         let (blocks, start) = match self.blocks {
             Some(b) if prims.kernel() == TriangleKernel::Watertight => b,
-            _ => return by_id(prims, pr, stats, self.ids.iter().copied(), hit),
+            _ => return by_id::<S, EVERY>(prims, pr, stats, self.ids.iter().copied(), hit),
         };
         let end = start + self.ids.len();
         let mut spheres = false;
@@ -226,15 +228,16 @@ impl<'a> Leaf<'a> {
         if spheres {
             let triangles = prims.triangles().len() as u32;
             let ids = self.ids.iter().copied().filter(|&id| id >= triangles);
-            by_id(prims, pr, stats, ids, hit)?;
+            by_id::<S, EVERY>(prims, pr, stats, ids, hit)?;
         }
         ControlFlow::Continue(())
     }
 }
 
-/// Tests `ids` one at a time with the set's own kernels, calling `hit` with each hit.
+/// Tests `ids` one at a time with the set's own kernels, calling `hit` with each hit
+/// (with each of an instance's hits when `EVERY`, else with its closest).
 #[inline(always)]
-fn by_id<S: Stats>(
+fn by_id<S: Stats, const EVERY: bool>(
     prims: &PrimitiveSet,
     pr: &PreparedRay,
     stats: &mut S,
@@ -243,7 +246,9 @@ fn by_id<S: Stats>(
 ) -> ControlFlow<()> {
     for id in ids {
         stats.prim_tested();
-        if let Some(h) = prims.intersect(id, pr) {
+        if EVERY {
+            prims.each_hit(id, pr, stats, &mut hit)?;
+        } else if let Some(h) = prims.intersect(id, pr, stats) {
             hit(h)?;
         }
     }
@@ -406,7 +411,7 @@ impl<S: Stats> Visitor<S> for Nearest<'_> {
     #[inline(always)]
     fn leaf(&mut self, leaf: Leaf<'_>, stats: &mut S) -> ControlFlow<()> {
         let (best, cull) = (&mut self.best, &mut self.cull);
-        leaf.intersect(self.prims, self.pr, stats, |h| {
+        leaf.intersect::<S, false>(self.prims, self.pr, stats, |h| {
             Hit::keep_closest(best, h);
             // keep_closest leaves the least t in `best`.
             *cull = cull.min(widen(0.0, h.t).1);
@@ -451,6 +456,6 @@ impl<S: Stats, F: FnMut(Hit) -> ControlFlow<()>> Visitor<S> for Every<'_, F> {
 
     #[inline(always)]
     fn leaf(&mut self, leaf: Leaf<'_>, stats: &mut S) -> ControlFlow<()> {
-        leaf.intersect(self.prims, self.pr, stats, &mut self.f)
+        leaf.intersect::<S, true>(self.prims, self.pr, stats, &mut self.f)
     }
 }

@@ -193,7 +193,7 @@ pub(super) fn closest_hit<S: Stats>(tree: &KdTree, ray: &Ray, stats: &mut S) -> 
                 continue;
             }
             stats.prim_tested();
-            if let Some(h) = tree.prims.intersect(id, &pr) {
+            if let Some(h) = tree.prims.intersect(id, &pr, stats) {
                 Hit::keep_closest(&mut best, h);
             }
         }
@@ -219,11 +219,7 @@ pub(super) fn for_each_hit<S: Stats, F: FnMut(Hit) -> ControlFlow<()>>(
                 continue;
             }
             stats.prim_tested();
-            if let Some(h) = tree.prims.intersect(id, &pr)
-                && reported.insert(id)
-            {
-                f(h)?;
-            }
+            reported.each_once(tree.prims, id, &pr, stats, &mut f)?;
         }
         ControlFlow::Continue(f32::INFINITY)
     })

@@ -146,7 +146,7 @@ impl Accelerator for ObvhsBvh2<'_> {
         let mut best: Option<Hit> = None;
         let _ = self.traverse(&handed, stats, |id, oray, stats| {
             stats.prim_tested();
-            if let Some(h) = prims.intersect(id, &pr) {
+            if let Some(h) = prims.intersect(id, &pr, stats) {
                 Hit::keep_closest(&mut best, h);
                 let t = best.map_or(h.t, |b| b.t);
                 oray.tmax = handed.cull(t);
@@ -171,10 +171,7 @@ impl Accelerator for ObvhsBvh2<'_> {
         let prims = self.common.prims;
         self.traverse(&handed, stats, |id, _, stats| {
             stats.prim_tested();
-            match prims.intersect(id, &pr) {
-                Some(h) => f(h),
-                None => ControlFlow::Continue(()),
-            }
+            prims.each_hit(id, &pr, stats, &mut f)
         })
     }
 

@@ -207,7 +207,7 @@ impl Accelerator for ObvhsCwbvh<'_> {
         let mut best: Option<Hit> = None;
         let _ = self.traverse(&mut handed, stats, |id, handed, stats| {
             stats.prim_tested();
-            if let Some(h) = prims.intersect(id, &pr) {
+            if let Some(h) = prims.intersect(id, &pr, stats) {
                 Hit::keep_closest(&mut best, h);
                 let t = best.map_or(h.t, |b| b.t);
                 handed.ray.tmax = handed.cull(t);
@@ -232,10 +232,7 @@ impl Accelerator for ObvhsCwbvh<'_> {
         let prims = self.common.prims;
         self.traverse(&mut handed, stats, |id, _, stats| {
             stats.prim_tested();
-            match prims.intersect(id, &pr) {
-                Some(h) => f(h),
-                None => ControlFlow::Continue(()),
-            }
+            prims.each_hit(id, &pr, stats, &mut f)
         })
     }
 

@@ -130,7 +130,7 @@ impl<'p> Common<'p> {
         pr: &PreparedRay,
         stats: &mut S,
     ) -> Option<Hit> {
-        crate::naive::closest_exhaustive(self.prims, pr, stats)
+        self.prims.closest_exhaustive(pr, stats)
     }
 
     /// Every primitive, for the rays beyond [`FAR_LIMIT`](super::FAR_LIMIT).
@@ -140,7 +140,7 @@ impl<'p> Common<'p> {
         stats: &mut S,
         f: &mut F,
     ) -> ControlFlow<()> {
-        crate::naive::each_exhaustive(self.prims, pr, stats, f)
+        self.prims.each_exhaustive(pr, stats, f)
     }
 
     /// The exact bounds of the primitives behind obvhs's primitive indices `indices`.

@@ -75,11 +75,11 @@ fn obvhs_cwbvh_conversion_panics_on_a_deep_chain() {
     // obvhs 0.4's bvh2_to_cwbvh (`get_children`) indexes past its decision table on
     // this input; the BVH2 of the same input builds and traces.
     let prims = geometric_planes(160);
-    let built = std::panic::catch_unwind(|| {
+    let built = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         ObvhsCwbvh::build(&prims, ObvhsConfig::default())
             .unwrap()
             .levels()
-    });
+    }));
     assert!(
         built.is_err(),
         "obvhs fixed it: drop this case from the module doc"
@@ -121,7 +121,9 @@ fn raw_cwbvh_loses_hits_nearer_than_1e_4() {
     let oray = ORay::new_inf(Vec3A::from(ray.origin), Vec3A::from(ray.dir));
     raw.ray_traverse(oray, &mut hit, |_, slot| {
         let id = raw.primitive_indices[slot];
-        prims.intersect(id, &pr).map_or(f32::INFINITY, |h| h.t)
+        prims
+            .intersect(id, &pr, &mut crate::NoStats)
+            .map_or(f32::INFINITY, |h| h.t)
     });
     // obvhs alone finds only the far triangle; the adapter finds the near one.
     assert_eq!(raw.primitive_indices[hit.primitive_id as usize], 1);

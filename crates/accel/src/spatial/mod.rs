@@ -32,6 +32,7 @@
 
 use crate::prims::{PreparedRay, PrimitiveSet};
 use crate::stats::Stats;
+use raylab_geom::float::{round_down, round_up};
 use raylab_geom::{Aabb, Hit, Ray};
 use std::collections::HashSet;
 use std::ops::ControlFlow;
@@ -177,6 +178,37 @@ impl Reported {
             self.spill.insert(id)
         }
     }
+
+    #[inline]
+    fn contains(&self, id: u32) -> bool {
+        self.inline[..self.len].contains(&id)
+            || (self.len == REPORTED_INLINE && self.spill.contains(&id))
+    }
+
+    /// Calls `f` with every hit of primitive `id` (an instance has many) unless `id` was
+    /// reported before, and remembers it when it was hit.
+    #[inline]
+    pub fn each_once<S: Stats>(
+        &mut self,
+        prims: &PrimitiveSet,
+        id: u32,
+        pr: &PreparedRay,
+        stats: &mut S,
+        f: &mut impl FnMut(Hit) -> ControlFlow<()>,
+    ) -> ControlFlow<()> {
+        if self.contains(id) {
+            return ControlFlow::Continue(());
+        }
+        let mut hit = false;
+        let flow = prims.each_hit(id, pr, stats, |h| {
+            hit = true;
+            f(h)
+        });
+        if hit {
+            self.insert(id);
+        }
+        flow
+    }
 }
 
 /// A structure that can walk the cells a ray crosses.
@@ -257,20 +289,6 @@ impl Segment<'_> {
 #[inline]
 fn grown(b: &Aabb, r: f32) -> Aabb {
     Aabb::new(b.min - glam::Vec3::splat(r), b.max + glam::Vec3::splat(r))
-}
-
-/// `x` rounded to an `f32` no larger than it.
-#[inline]
-fn round_down(x: f64) -> f32 {
-    let f = x as f32;
-    if f as f64 > x { f.next_down() } else { f }
-}
-
-/// `x` rounded to an `f32` no smaller than it.
-#[inline]
-fn round_up(x: f64) -> f32 {
-    let f = x as f32;
-    if (f as f64) < x { f.next_up() } else { f }
 }
 
 /// Walks a ray whose origin is beyond the origin limit: `visit` gets the ids of every
@@ -368,7 +386,7 @@ pub(crate) fn closest_hit<W: CellWalk, S: Stats, const MAILBOX: bool>(
                 continue;
             }
             stats.prim_tested();
-            if let Some(h) = prims.intersect(id, &pr) {
+            if let Some(h) = prims.intersect(id, &pr, stats) {
                 Hit::keep_closest(&mut best, h);
             }
         }
@@ -407,11 +425,7 @@ pub(crate) fn for_each_hit<W: CellWalk, S: Stats, const MAILBOX: bool>(
                 continue;
             }
             stats.prim_tested();
-            if let Some(h) = prims.intersect(id, &pr)
-                && reported.insert(id)
-            {
-                f(h)?;
-            }
+            reported.each_once(prims, id, &pr, stats, &mut f)?;
         }
         ControlFlow::Continue(())
     };
@@ -439,7 +453,7 @@ pub(crate) fn any_hit<W: CellWalk, S: Stats, const MAILBOX: bool>(
                 continue;
             }
             stats.prim_tested();
-            if prims.intersect(id, &pr).is_some() {
+            if prims.hits_any(id, &pr, stats) {
                 return ControlFlow::Break(());
             }
         }

@@ -109,6 +109,7 @@ impl Builder {
             name: "test".into(),
             prims: PrimitiveSet::new(self.triangles.clone(), vec![]).unwrap(),
             prim_materials: self.tri_materials.clone(),
+            object_materials: Vec::new(),
             planes: self.planes.clone(),
             materials: self.materials.clone(),
             lights: self.lights.clone(),

@@ -18,10 +18,11 @@ pub mod toml;
 use crate::camera::Camera;
 use crate::material::{Material, PointLight};
 use crate::mesh;
-use crate::scene::{Scene, ScenePlane};
+use crate::scene::{INHERIT, ObjectMaterials, Scene, ScenePlane};
 use glam::Vec3;
-use raylab_geom::{Aabb, PrimitiveError, PrimitiveSet, Sphere, Triangle};
+use raylab_geom::{Aabb, Instance, PrimitiveError, PrimitiveSet, Sphere, Transform, Triangle};
 use std::path::Path;
+use std::sync::Arc;
 
 /// Why a scene file could not be loaded: one line naming the file and the place in it.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
@@ -128,6 +129,15 @@ pub struct Parts {
     pub planes: Vec<ScenePlane>,
     /// Point lights; when empty, [`default_light`] is added and noted.
     pub lights: Vec<PointLight>,
+    /// Objects that instances place, each in its own frame ([`Parts::add_object`]).
+    pub objects: Vec<Arc<PrimitiveSet>>,
+    pub object_materials: Vec<ObjectMaterials>,
+    /// Whether each object's surfaces are closed.
+    pub objects_closed: Vec<bool>,
+    /// Instances, in id order, after every triangle and sphere.
+    pub instances: Vec<Instance>,
+    /// Material of each instance, or [`INHERIT`] to keep its object's.
+    pub instance_materials: Vec<u32>,
     /// The camera; when absent, [`Camera::framing`] is used and noted.
     pub camera: Option<Camera>,
     /// Background colour; when absent, a dark grey.
@@ -157,36 +167,78 @@ impl Parts {
         self.lights.extend_from_slice(&scene.lights);
     }
 
+    /// Adds `scene` as an object that instances can place, its materials appended to
+    /// these; returns its index.
+    pub fn add_object(&mut self, scene: &Scene) -> u32 {
+        let base = self.materials.len() as u32;
+        self.materials.extend_from_slice(&scene.materials);
+        fn rebase(o: &ObjectMaterials, base: u32) -> ObjectMaterials {
+            ObjectMaterials {
+                prims: o
+                    .prims
+                    .iter()
+                    .map(|&m| if m == INHERIT { m } else { m + base })
+                    .collect(),
+                objects: o.objects.iter().map(|c| rebase(c, base)).collect(),
+            }
+        }
+        self.object_materials.push(rebase(
+            &ObjectMaterials {
+                prims: scene.prim_materials.clone(),
+                objects: scene.object_materials.clone(),
+            },
+            base,
+        ));
+        self.objects.push(Arc::new(scene.prims.clone()));
+        self.objects_closed.push(scene.closed);
+        self.objects.len() as u32 - 1
+    }
+
+    /// Places object `object` by `transform`, with material `material` or [`INHERIT`].
+    pub fn add_instance(&mut self, object: u32, transform: Transform, material: u32) {
+        self.instances.push(Instance { object, transform });
+        self.instance_materials.push(material);
+    }
+
     /// Checks the parts and makes the scene named `name`; errors name `file`.
     pub fn finish(mut self, name: &str, file: &str) -> Result<Scene, LoadError> {
-        if self.triangles.is_empty() && self.spheres.is_empty() {
+        if self.triangles.is_empty() && self.spheres.is_empty() && self.instances.is_empty() {
             return Err(LoadError::new(file, "no triangles or spheres (empty mesh)"));
         }
         if self.materials.is_empty() {
             self.materials.push(Material::default());
         }
-        let closed = mesh::is_closed(&self.triangles)
-            || (self.triangles.is_empty() && !self.spheres.is_empty());
+        let closed = if self.instances.is_empty() {
+            mesh::is_closed(&self.triangles)
+                || (self.triangles.is_empty() && !self.spheres.is_empty())
+        } else {
+            (self.triangles.is_empty() || mesh::is_closed(&self.triangles))
+                && self
+                    .instances
+                    .iter()
+                    .all(|i| self.objects_closed[i.object as usize])
+        };
         let tri_count = self.triangles.len();
-        let prims = PrimitiveSet::new(self.triangles, self.spheres).map_err(|e| match e {
-            PrimitiveError::NonFiniteTriangle { index } => LoadError::at(
-                file,
-                format!("triangle {index}"),
-                "NaN or infinite vertex coordinate",
-            ),
-            PrimitiveError::BadSphere { index } => LoadError::at(
-                file,
-                format!("sphere {index}"),
-                "non-finite centre or a radius that is not finite and >= 0",
-            ),
-            PrimitiveError::TooMany(n) => {
-                LoadError::new(file, format!("{n} primitives exceed the u32 id space"))
-            }
-        })?;
+        let prims =
+            PrimitiveSet::instanced(self.triangles, self.spheres, self.objects, self.instances)
+                .map_err(|e| match e {
+                    PrimitiveError::NonFiniteTriangle { index } => LoadError::at(
+                        file,
+                        format!("triangle {index}"),
+                        "NaN or infinite vertex coordinate",
+                    ),
+                    PrimitiveError::BadSphere { index } => LoadError::at(
+                        file,
+                        format!("sphere {index}"),
+                        "non-finite centre or a radius that is not finite and >= 0",
+                    ),
+                    e => LoadError::new(file, e.to_string()),
+                })?;
         let mut prim_materials = self.triangle_materials;
         prim_materials.resize(tri_count, 0);
         prim_materials.extend(self.sphere_materials);
-        prim_materials.resize(prims.len(), 0);
+        prim_materials.resize(prims.len() - self.instance_materials.len(), 0);
+        prim_materials.extend(self.instance_materials);
         let camera = match self.camera {
             Some(c) => c,
             None => {
@@ -207,6 +259,7 @@ impl Parts {
             name: name.into(),
             prims,
             prim_materials,
+            object_materials: self.object_materials,
             planes: self.planes,
             materials: self.materials,
             lights: self.lights,

@@ -14,14 +14,25 @@
 //! about x, then y, then z, in degrees. A mirroring scale (negative determinant) swaps
 //! each triangle's winding back, so closed meshes stay outward-facing; a non-uniform
 //! scale is refused for meshes with spheres, which would become ellipsoids.
+//!
+//! `[[object]]` tables name a source once (`name`, `source`, as a mesh's), and
+//! `[[instance]]` tables place an object by name with the same `translate`,
+//! `rotate_deg` and `scale` as a mesh (any scale: a sphere scaled non-uniformly is an
+//! ellipsoid, tested by carrying the ray into the object's frame) and an optional
+//! `material` (without one, the object keeps its own). An object is stored and built
+//! once however often it is placed. Instances' primitives are numbered after every
+//! triangle and sphere, instance by instance, so a file of `[[mesh]]` tables and one of
+//! `[[object]]`/`[[instance]]` tables with the same sources and transforms (and no
+//! spheres of their own) describe the same triangles with the same ids. An object's
+//! planes, which no structure holds, are placed in the world once per instance.
 
 use super::{LoadError, Parts, Resolver};
 use crate::camera::Camera;
 use crate::material::{Material, PointLight};
 use crate::scene::ScenePlane;
 use ::toml::Spanned;
-use glam::{Mat4, Quat, Vec3};
-use raylab_geom::{Plane, Sphere, Triangle};
+use glam::Vec3;
+use raylab_geom::{Plane, Sphere, Transform, Triangle};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -43,6 +54,12 @@ struct SceneFile {
     /// Spheres, after every mesh's spheres.
     #[serde(default)]
     sphere: Vec<SphereSpec>,
+    /// Sources that instances place.
+    #[serde(default)]
+    object: Vec<ObjectSpec>,
+    /// Placed objects, after every triangle and sphere.
+    #[serde(default)]
+    instance: Vec<InstanceSpec>,
     /// Unbounded planes.
     #[serde(default)]
     plane: Vec<PlaneSpec>,
@@ -87,6 +104,48 @@ struct MeshSpec {
     rotate_deg: Vec3,
     #[serde(default)]
     scale: Option<Scale>,
+}
+
+/// `[[object]]`: a source, named for instances.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ObjectSpec {
+    name: Spanned<String>,
+    source: Spanned<String>,
+}
+
+/// `[[instance]]`: an object and how to place it.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct InstanceSpec {
+    object: Spanned<String>,
+    material: Option<Spanned<String>>,
+    #[serde(default)]
+    translate: Vec3,
+    #[serde(default)]
+    rotate_deg: Vec3,
+    #[serde(default)]
+    scale: Option<Scale>,
+}
+
+impl Scale {
+    fn of(scale: &Option<Scale>) -> Vec3 {
+        match scale {
+            None => Vec3::ONE,
+            Some(Scale::Uniform(s)) => Vec3::splat(*s),
+            Some(Scale::PerAxis(v)) => *v,
+        }
+    }
+}
+
+/// A plane of a placed source, in the world.
+fn place_plane(p: &ScenePlane, xf: &Transform) -> ScenePlane {
+    let n = p.plane.normal;
+    let on_plane = n * (p.plane.offset / n.length_squared());
+    ScenePlane {
+        plane: Plane::through(xf.point_to_world(on_plane), xf.normal_to_world(n)),
+        material: p.material,
+    }
 }
 
 /// A uniform scale factor or one per axis.
@@ -196,24 +255,13 @@ pub fn load(path: &Path, file: &str, resolve: &Resolver) -> Result<Parts, LoadEr
         let source = mesh.source.get_ref();
         let scene = resolve(source, dir)
             .map_err(|e| at(mesh.source.span(), format!("mesh '{source}': {e}")))?;
-        let scale = match mesh.scale {
-            None => Vec3::ONE,
-            Some(Scale::Uniform(s)) => Vec3::splat(s),
-            Some(Scale::PerAxis(v)) => v,
-        };
-        let rotation = Quat::from_euler(
-            glam::EulerRot::ZYX,
-            mesh.rotate_deg.z.to_radians(),
-            mesh.rotate_deg.y.to_radians(),
-            mesh.rotate_deg.x.to_radians(),
-        );
-        let m = Mat4::from_scale_rotation_translation(scale, rotation, mesh.translate);
-        if !m.is_finite() || m.determinant() == 0.0 {
-            return Err(at(
+        let scale = Scale::of(&mesh.scale);
+        let m = Transform::placement(mesh.translate, mesh.rotate_deg, scale).map_err(|_| {
+            at(
                 mesh.source.span(),
                 format!("mesh '{source}': transform is not finite and invertible"),
-            ));
-        }
+            )
+        })?;
         let uniform = scale.abs().max_element() == scale.abs().min_element();
         if !scene.prims.spheres().is_empty() && !uniform {
             return Err(at(
@@ -223,11 +271,17 @@ pub fn load(path: &Path, file: &str, resolve: &Resolver) -> Result<Parts, LoadEr
                 ),
             ));
         }
-        let flip = m.determinant() < 0.0;
+        if scene.prims.has_instances() {
+            return Err(at(
+                mesh.source.span(),
+                format!("mesh '{source}' holds instances: place it as an [[object]]"),
+            ));
+        }
+        let flip = m.mirrors();
         let mut placed = Parts::default();
         placed.append_scene(&scene);
         for t in &mut placed.triangles {
-            let [a, b, c] = t.v.map(|p| m.transform_point3(p));
+            let [a, b, c] = t.v.map(|p| m.point_to_world(p));
             *t = if flip {
                 Triangle::new(a, c, b)
             } else {
@@ -235,16 +289,10 @@ pub fn load(path: &Path, file: &str, resolve: &Resolver) -> Result<Parts, LoadEr
             };
         }
         for s in &mut placed.spheres {
-            *s = Sphere::new(m.transform_point3(s.center), s.radius * scale.x.abs());
+            *s = Sphere::new(m.point_to_world(s.center), s.radius * scale.x.abs());
         }
-        let normal_matrix = m.inverse().transpose();
         for p in &mut placed.planes {
-            let n = p.plane.normal;
-            let on_plane = n * (p.plane.offset / n.length_squared());
-            p.plane = Plane::through(
-                m.transform_point3(on_plane),
-                normal_matrix.transform_vector3(n),
-            );
+            *p = place_plane(p, &m);
         }
         let base = parts.materials.len() as u32;
         match lookup(&mesh.material)? {
@@ -295,6 +343,56 @@ pub fn load(path: &Path, file: &str, resolve: &Resolver) -> Result<Parts, LoadEr
             .spheres
             .push(Sphere::new(*s.center.get_ref(), s.radius));
         parts.sphere_materials.push(material);
+    }
+    let mut objects: Vec<(&str, u32, Vec<ScenePlane>)> = Vec::new();
+    for o in &spec.object {
+        let name = o.name.get_ref();
+        if objects.iter().any(|(n, _, _)| n == name) {
+            return Err(at(o.name.span(), format!("object '{name}' defined twice")));
+        }
+        let source = o.source.get_ref();
+        let scene = resolve(source, dir)
+            .map_err(|e| at(o.source.span(), format!("object '{name}': {e}")))?;
+        let base = parts.materials.len() as u32;
+        let index = parts.add_object(&scene);
+        let planes = scene
+            .planes
+            .iter()
+            .map(|p| ScenePlane {
+                plane: p.plane,
+                material: p.material + base,
+            })
+            .collect();
+        objects.push((name, index, planes));
+    }
+    for inst in &spec.instance {
+        let name = inst.object.get_ref();
+        let Some((_, index, planes)) = objects.iter().find(|(n, _, _)| n == name) else {
+            return Err(at(
+                inst.object.span(),
+                format!(
+                    "unknown object '{name}' (defined: {})",
+                    if objects.is_empty() {
+                        "none".to_owned()
+                    } else {
+                        objects.iter().map(|o| o.0).collect::<Vec<_>>().join(", ")
+                    }
+                ),
+            ));
+        };
+        let xf = Transform::placement(inst.translate, inst.rotate_deg, Scale::of(&inst.scale))
+            .map_err(|_| {
+                at(
+                    inst.object.span(),
+                    format!("instance of '{name}': transform is not finite and invertible"),
+                )
+            })?;
+        let material = lookup(&inst.material)?;
+        parts.planes.extend(planes.iter().map(|p| ScenePlane {
+            material: material.unwrap_or(p.material),
+            ..place_plane(p, &xf)
+        }));
+        parts.add_instance(*index, xf, material.unwrap_or(crate::scene::INHERIT));
     }
     for p in &spec.plane {
         let material = match lookup(&p.material)? {
@@ -415,6 +513,82 @@ position = [0, 10, 0]
         assert_eq!(s.camera.eye, Vec3::new(0.0, 0.0, 5.0));
         assert_eq!(s.background, Vec3::new(0.2, 0.3, 0.4));
         assert!(s.notes.is_empty(), "{:?}", s.notes);
+    }
+
+    #[test]
+    fn instances_describe_the_same_triangles_as_meshes_with_the_same_transforms() {
+        let dir = tempfile::tempdir().unwrap();
+        write(
+            dir.path(),
+            "quad.obj",
+            "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n",
+        );
+        let placements = [
+            "translate = [10, 0, 0]\nrotate_deg = [0, 0, 90]\nscale = 2",
+            "translate = [0, 3, -1]\nrotate_deg = [20, 30, 40]\nscale = [1, 0.5, 3]",
+            "scale = [-1, 1, 1]",
+        ];
+        let meshes: String = placements
+            .iter()
+            .map(|p| format!("[[mesh]]\nsource = \"quad.obj\"\n{p}\n\n"))
+            .collect();
+        let instances: String = "[[object]]\nname = \"quad\"\nsource = \"quad.obj\"\n\n".to_owned()
+            + &placements
+                .iter()
+                .map(|p| format!("[[instance]]\nobject = \"quad\"\n{p}\n\n"))
+                .collect::<String>();
+        let flat = load_file(&write(dir.path(), "flat.toml", &meshes), &files).unwrap();
+        let inst = load_file(&write(dir.path(), "inst.toml", &instances), &files).unwrap();
+        assert_eq!(inst.prims.len(), 3);
+        assert_eq!(inst.prims.objects().len(), 1);
+        assert_eq!(inst.prims.flat_len(), flat.prims.len());
+        let flattened = inst.prims.flatten().unwrap();
+        // Bit for bit: one placement arithmetic for both.
+        assert_eq!(flattened.prims.triangles(), flat.prims.triangles());
+        assert_eq!(flattened.ids, (0..6).collect::<Vec<u32>>());
+        assert!(inst.validate().is_ok());
+        assert_eq!(
+            inst.materials[inst.material_of(4) as usize],
+            flat.materials[flat.material_of(4) as usize]
+        );
+    }
+
+    #[test]
+    fn instances_scale_spheres_into_ellipsoids_and_bad_instances_name_the_line() {
+        let dir = tempfile::tempdir().unwrap();
+        write(
+            dir.path(),
+            "ball.toml",
+            "[[sphere]]\ncenter = [0, 0, 0]\nradius = 1\n",
+        );
+        let p = write(
+            dir.path(),
+            "s.toml",
+            "[materials.red]\ncolor = [1, 0, 0]\n\n[[object]]\nname = \"ball\"\nsource = \"ball.toml\"\n\n\
+             [[instance]]\nobject = \"ball\"\nscale = [3, 1, 1]\nmaterial = \"red\"\n",
+        );
+        let s = load_file(&p, &files).unwrap();
+        let b = s.prims.bounds();
+        assert!(b.min.x <= -3.0 && b.max.x >= 3.0 && b.max.y < 1.01, "{b:?}");
+        assert_eq!(s.material_of(0), 0);
+        for (body, want) in [
+            (
+                "[[instance]]\nobject = \"nope\"\n",
+                "line 2: unknown object 'nope' (defined: none)",
+            ),
+            (
+                "[[object]]\nname = \"b\"\nsource = \"ball.toml\"\n[[instance]]\nobject = \"b\"\nscale = [1, 0, 1]\n",
+                "line 5: instance of 'b': transform is not finite and invertible",
+            ),
+            (
+                "[[object]]\nname = \"b\"\nsource = \"ball.toml\"\n[[object]]\nname = \"b\"\nsource = \"ball.toml\"\n",
+                "line 5: object 'b' defined twice",
+            ),
+        ] {
+            let p = write(dir.path(), "bad.toml", body);
+            let e = load_file(&p, &files).unwrap_err().to_string();
+            assert!(e.ends_with(want), "{e}");
+        }
     }
 
     #[test]
