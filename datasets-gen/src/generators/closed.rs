@@ -49,7 +49,7 @@ pub const CUBE: Generator = Generator {
 };
 
 /// A matte closed scene from an indexed mesh.
-fn closed_scene(args: &Args, mesh: &IndexedMesh) -> Result<Scene, ResolveError> {
+pub(super) fn closed_mesh_scene(args: &Args, mesh: &IndexedMesh) -> Result<Scene, ResolveError> {
     let mut b = Built::default();
     let m = b.material(Material {
         specular: 0.3,
@@ -65,14 +65,21 @@ fn closed_scene(args: &Args, mesh: &IndexedMesh) -> Result<Scene, ResolveError> 
 fn icosphere_scene(args: &mut Args) -> Result<Scene, ResolveError> {
     let level: u32 = args.get_in("level", 0..=10)?;
     check_size(args, 20 * 4u64.pow(level))?;
-    closed_scene(args, &icosphere(level))
+    closed_mesh_scene(args, &icosphere(level))
 }
 
 fn torus(args: &mut Args) -> Result<Scene, ResolveError> {
     let n: u64 = args.get_in("n", 24..=16_000_000)?;
     let v = ((n as f64 / 4.0).sqrt().round() as u32).max(3);
+    check_size(args, 4 * v as u64 * v as u64)?;
+    closed_mesh_scene(args, &torus_mesh(n))
+}
+
+/// A closed torus of about `n` triangles (major radius 1, minor 0.35, y up), whose
+/// seams share their vertices.
+pub(super) fn torus_mesh(n: u64) -> IndexedMesh {
+    let v = ((n as f64 / 4.0).sqrt().round() as u32).max(3);
     let u = 2 * v;
-    check_size(args, 2 * u as u64 * v as u64)?;
     let (major, minor) = (1.0f32, 0.35f32);
     let mut mesh = IndexedMesh::default();
     for i in 0..u {
@@ -94,7 +101,7 @@ fn torus(args: &mut Args) -> Result<Scene, ResolveError> {
             mesh.faces.push([p, r, q]);
         }
     }
-    closed_scene(args, &mesh)
+    mesh
 }
 
 fn cube(args: &mut Args) -> Result<Scene, ResolveError> {
@@ -135,5 +142,5 @@ fn cube(args: &mut Args) -> Result<Scene, ResolveError> {
             }
         }
     }
-    closed_scene(args, &mesh)
+    closed_mesh_scene(args, &mesh)
 }

@@ -6,6 +6,7 @@ mod basic;
 mod closed;
 mod contacts;
 mod gears;
+mod instances;
 mod menger;
 mod mount;
 mod random;
@@ -45,6 +46,8 @@ pub static GENERATORS: &[Generator] = &[
     closed::TORUS,
     closed::CUBE,
     contacts::CONTACTS,
+    instances::INSTANCES,
+    instances::ELLIPSOIDS,
 ];
 
 /// No generator makes more primitives than this (about 0.6 GB of triangles and ids): a

@@ -115,6 +115,12 @@ fn emit_teapot(b: &mut Built, k: u32, scale: f32, offset: Vec3, m: u32) {
 
 fn teapot(args: &mut Args) -> Result<Scene, ResolveError> {
     let n: u64 = args.get_in("n", 64..=16_000_000)?;
+    teapot_object(args, n)
+}
+
+/// The porcelain teapot of about `n` triangles, lit from above: `builtin:teapot`, and an
+/// object other scenes place.
+pub(super) fn teapot_object(args: &Args, n: u64) -> Result<Scene, ResolveError> {
     let k = grid_for(n);
     check_size(args, 64 * (k as u64).pow(2))?;
     let mut b = Built::default();
