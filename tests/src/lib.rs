@@ -27,9 +27,10 @@ pub const RAYS_PER_KIND: usize = 1500;
 /// rays and the suite stays well under a minute.
 pub const RAY_PRIM_BUDGET: usize = 1500 * 5000;
 
-/// Rays per kind for `scene`: [`RAYS_PER_KIND`], fewer for large scenes, at least 100.
+/// Rays per kind for `scene`: [`RAYS_PER_KIND`], fewer for large scenes (counting every
+/// primitive of the flattened scene, which naive at both levels may test), at least 100.
 pub fn rays_for(scene: &Scene) -> usize {
-    RAYS_PER_KIND.min((RAY_PRIM_BUDGET / scene.prims.len().max(1)).max(100))
+    RAYS_PER_KIND.min((RAY_PRIM_BUDGET / scene.prims.flat_len().max(1)).max(100))
 }
 
 /// The seed of every conformance ray set.

@@ -1,5 +1,6 @@
 //! Case 1, leaks: rays from strictly inside each closed mesh (the icosphere, torus and
-//! cube built-ins, and the fetched bunny), for every structure and both kernels.
+//! cube built-ins, the icosphere as an instance under a turn and a non-uniform scale,
+//! and the fetched bunny), for every structure and both kernels.
 
 use crate::{Budget, KERNELS, Row, SEED, interior, rows, skipped_rows, tally, unit};
 use glam::{DVec3, Vec3};
@@ -7,7 +8,8 @@ use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use raylab_accel::{Accelerator, AnyAccel, NoStats, PrimitiveSet};
 use raylab_datasets::ResolveError;
-use raylab_geom::{Ray, TriangleKernel};
+use raylab_geom::{Instance, Ray, Transform, TriangleKernel};
+use std::sync::Arc;
 
 /// The part of a closed mesh a leak ray may start from.
 #[derive(Clone)]
@@ -20,6 +22,8 @@ enum Interior {
     Cube(f32),
     /// Balls `(centre, radius)` inside the mesh, from [`interior::inside_balls`].
     Balls(Vec<(DVec3, f64)>),
+    /// The inside of a mesh placed by a transform: points of its own inside, mapped.
+    Placed(Box<Interior>, Transform),
 }
 
 impl Interior {
@@ -40,6 +44,7 @@ impl Interior {
                 let (c, r) = balls[rng.random_range(0..balls.len())];
                 (c + unit(rng).as_dvec3() * r * rng.random::<f64>()).as_vec3()
             }
+            Interior::Placed(inner, xf) => xf.point_to_world(inner.sample(rng)),
         }
     }
 }
@@ -77,8 +82,34 @@ pub fn leaks(budget: Budget) -> Vec<Row> {
         assert!(scene.closed, "{name} must be closed for a leak test");
         out.extend(leak_rows(mesh, &scene.prims, &interior, n));
     }
+    out.extend(placed_leaks(n));
     out.extend(bunny_leaks(budget, n));
     out
+}
+
+/// The icosphere as the one instance of a set, turned about every axis and scaled by
+/// different factors along each: the ray is carried into the icosphere's frame by an
+/// f32 affine map, and a leak there would be one the transform made.
+fn placed_leaks(n: usize) -> Vec<Row> {
+    let ball = raylab_datasets::resolve("builtin:icosphere?level=3").expect("built-in");
+    let xf = Transform::placement(
+        Vec3::new(3.0, -2.0, 5.0),
+        Vec3::new(25.0, 40.0, -60.0),
+        Vec3::new(1.7, 0.6, 1.1),
+    )
+    .expect("invertible");
+    let prims = PrimitiveSet::instanced(
+        vec![],
+        vec![],
+        vec![Arc::new(ball.prims)],
+        vec![Instance {
+            object: 0,
+            transform: xf,
+        }],
+    )
+    .expect("one instance");
+    let interior = Interior::Placed(Box::new(Interior::Ball(0.9)), xf);
+    leak_rows("icosphere-placed", &prims, &interior, n)
 }
 
 /// The leak rows of `real:bunny`, or skipped rows when it is not fetched.
@@ -113,9 +144,16 @@ fn bunny_leaks(budget: Budget, n: usize) -> Vec<Row> {
 }
 
 /// `n` leak rays from `interior` of the closed mesh `prims`, for every structure and
-/// both kernels.
+/// both kernels; vertices and edge midpoints are aimed at where the flattened mesh has
+/// them.
 fn leak_rows(mesh: &str, prims: &PrimitiveSet, interior: &Interior, n: usize) -> Vec<Row> {
-    let tris = prims.triangles();
+    let flat;
+    let tris = if prims.has_instances() {
+        flat = prims.flatten().expect("a placed mesh flattens").prims;
+        flat.triangles()
+    } else {
+        prims.triangles()
+    };
     let mut rng = Pcg64Mcg::seed_from_u64(SEED);
     let rays: Vec<Ray> = (0..n)
         .map(|i| {

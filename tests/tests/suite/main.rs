@@ -4,6 +4,7 @@
 mod adaptivity;
 mod conformance;
 mod fuzz_loaders;
+mod instances;
 mod leaks;
 mod properties;
 mod reference;

@@ -46,8 +46,20 @@ fn leaks() {
         .iter()
         .filter(|r| r.kernel == TriangleKernel::MollerTrumbore)
         .collect();
-    // icosphere, torus, cube and the bunny (skipped when it is not fetched).
-    assert_eq!(mt.len(), 4 * raylab_accel::AccelConfig::all().len());
+    // icosphere, torus, cube, the placed icosphere and the bunny (skipped when it is not
+    // fetched).
+    assert_eq!(mt.len(), 5 * raylab_accel::AccelConfig::all().len());
+    let placed: Vec<_> = rows
+        .iter()
+        .filter(|r| r.case == "leaks/icosphere-placed" && r.kernel == TriangleKernel::Watertight)
+        .collect();
+    assert_eq!(placed.len(), raylab_accel::AccelConfig::all().len());
+    assert!(
+        placed
+            .iter()
+            .all(|r| r.required_zero && r.failures == 0 && r.rays >= 1000),
+        "an instanced, turned, non-uniformly scaled closed mesh does not leak: {placed:?}"
+    );
     assert!(
         mt.iter()
             .all(|r| (r.skipped || r.rays >= 1000) && !r.required_zero),
