@@ -8,8 +8,8 @@
 use crate::output::{AtomicFile, STDOUT, create_parent_dirs};
 use crate::raysfile;
 use anyhow::{Context, Result, bail};
-use raylab_accel::{AccelConfig, Accelerator, AnyAccel, NoStats};
-use raylab_geom::{Hit, Ray};
+use raylab_accel::{AccelConfig, Accelerator, AnyAccel, NoStats, PrimitiveSet};
+use raylab_geom::{Hit, Located, Ray};
 use rayon::prelude::*;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -54,7 +54,9 @@ impl Query {
     /// Header of the output CSV for this query.
     fn header(self) -> &'static [&'static str] {
         match self {
-            Query::Closest => &["ray", "accel", "params", "hit", "prim", "t", "u", "v"],
+            Query::Closest => &[
+                "ray", "accel", "params", "hit", "prim", "instance", "t", "u", "v",
+            ],
             Query::Any => &["ray", "accel", "params", "hit"],
         }
     }
@@ -106,18 +108,25 @@ impl Answer {
         }
     }
 
-    /// The output fields after `ray,accel,params`; f32 in shortest round-trip form.
-    fn fields(&self) -> Vec<String> {
+    /// The output fields after `ray,accel,params`; f32 in shortest round-trip form. A
+    /// hit's `instance` is the index of the scene's instance that holds the primitive,
+    /// empty for the scene's own triangles and spheres.
+    fn fields(&self, prims: &PrimitiveSet) -> Vec<String> {
         match self {
             Answer::Closest(Some(h)) => vec![
                 "true".into(),
                 h.prim.to_string(),
+                match prims.locate(h.prim) {
+                    Located::Direct(_) => String::new(),
+                    Located::Instance { instance, .. } => instance.to_string(),
+                },
                 h.t.to_string(),
                 h.u.to_string(),
                 h.v.to_string(),
             ],
             Answer::Closest(None) => vec![
                 "false".into(),
+                String::new(),
                 String::new(),
                 String::new(),
                 String::new(),
@@ -162,16 +171,20 @@ pub fn run(args: &TraceArgs) -> Result<()> {
             Ok((config.clone(), answers))
         })
         .collect::<Result<_>>()?;
-    let csv = hits_csv(args.query, &results)
+    let csv = hits_csv(args.query, &scene.prims, &results)
         .with_context(|| format!("cannot write '{}'", args.out.display()))?;
     out_file.commit(&csv)?;
 
     let mut out = std::io::stdout().lock();
-    write_summary(&mut out, args, scene.prims.len(), rays.len(), &results).context(STDOUT)
+    write_summary(&mut out, args, scene.prims.flat_len(), rays.len(), &results).context(STDOUT)
 }
 
 /// The hits as CSV: every ray of the first structure, then of the second, and so on.
-fn hits_csv(query: Query, results: &[(AccelConfig, Vec<Answer>)]) -> std::io::Result<Vec<u8>> {
+fn hits_csv(
+    query: Query,
+    prims: &PrimitiveSet,
+    results: &[(AccelConfig, Vec<Answer>)],
+) -> std::io::Result<Vec<u8>> {
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record(query.header())?;
     for (config, answers) in results {
@@ -181,7 +194,7 @@ fn hits_csv(query: Query, results: &[(AccelConfig, Vec<Answer>)]) -> std::io::Re
                 config.name().to_owned(),
                 config.params_string(),
             ];
-            record.extend(answer.fields());
+            record.extend(answer.fields(prims));
             w.write_record(&record)?;
         }
     }

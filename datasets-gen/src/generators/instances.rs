@@ -10,8 +10,8 @@
 //! (the lecture notes' example of a transformed primitive: an ellipsoid is the unit
 //! sphere seen through a matrix), matte, mirror and glass, on a ground quad.
 
-use super::teapot::teapot_object;
 use super::closed::{closed_mesh_scene, torus_mesh};
+use super::teapot::teapot_object;
 use super::{Built, SEED, check_size, icosphere};
 use crate::{Args, Generator, ParamDoc, ResolveError};
 use glam::Vec3;
@@ -108,10 +108,7 @@ fn instances(args: &mut Args) -> Result<Scene, ResolveError> {
     // The stored primitives; the flattened count is the primitive set's to check.
     check_size(
         args,
-        objects
-            .iter()
-            .map(|o| o.prims.len() as u64)
-            .sum::<u64>(),
+        objects.iter().map(|o| o.prims.len() as u64).sum::<u64>(),
     )?;
     let mut parts = Parts::default();
     let ids: Vec<u32> = objects.iter().map(|o| parts.add_object(o)).collect();
@@ -140,7 +137,11 @@ fn instances(args: &mut Args) -> Result<Scene, ResolveError> {
     let mut rng = Pcg64Mcg::seed_from_u64(seed ^ 0x1257_A4CE);
     for i in 0..n {
         let (gx, gz) = ((i as f32 % side), (i as f32 / side).floor());
-        let jitter = Vec3::new(rng.random_range(-0.8..0.8), 0.0, rng.random_range(-0.8..0.8));
+        let jitter = Vec3::new(
+            rng.random_range(-0.8..0.8),
+            0.0,
+            rng.random_range(-0.8..0.8),
+        );
         let base = rng.random_range(0.6..1.2f32);
         let scale = base
             * Vec3::new(

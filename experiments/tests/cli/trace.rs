@@ -39,14 +39,14 @@ fn trace_closest_writes_one_row_per_ray() {
     let text = std::fs::read_to_string(&out).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines.len(), 3, "{text}");
-    assert_eq!(lines[0], "ray,accel,params,hit,prim,t,u,v");
+    assert_eq!(lines[0], "ray,accel,params,hit,prim,instance,t,u,v");
     let hit: Vec<&str> = lines[1].split(',').collect();
-    assert_eq!(hit[..5], ["0", "naive", "", "true", "3"], "{text}");
+    assert_eq!(hit[..6], ["0", "naive", "", "true", "3", ""], "{text}");
     // The front of a unit sphere whose centre is at t = 1 along a direction of length
     // sqrt(1.2² + 8.5²): t = 1 - 1/|d|.
-    let t: f32 = hit[5].parse().unwrap();
+    let t: f32 = hit[6].parse().unwrap();
     assert!((t - (1.0 - 1.0 / 8.584288)).abs() < 1e-4, "{t}");
-    assert_eq!(lines[2], "1,naive,,false,,,,");
+    assert_eq!(lines[2], "1,naive,,false,,,,,");
     let summary = stdout(&o);
     assert!(summary.contains("agree"), "{summary}");
 }
@@ -107,12 +107,12 @@ fn trace_honours_tmin_and_tmax() {
     let text = std::fs::read_to_string(&out).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines.len(), 4, "{text}");
-    assert_eq!(lines[1], "0,naive,,false,,,,");
+    assert_eq!(lines[1], "0,naive,,false,,,,,");
     let back: Vec<&str> = lines[2].split(',').collect();
     assert_eq!(back[..5], ["1", "naive", "", "true", "3"], "{text}");
-    let t: f32 = back[5].parse().unwrap();
+    let t: f32 = back[6].parse().unwrap();
     assert!((t - (1.0 + 1.0 / 8.584288)).abs() < 1e-4, "{t}");
-    assert_eq!(lines[3], "2,naive,,false,,,,");
+    assert_eq!(lines[3], "2,naive,,false,,,,,");
 
     let o = trace(&rays, "any", &out);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
@@ -132,7 +132,7 @@ fn trace_with_no_rays_writes_just_the_header() {
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert_eq!(
         std::fs::read_to_string(&out).unwrap(),
-        "ray,accel,params,hit,prim,t,u,v\n"
+        "ray,accel,params,hit,prim,instance,t,u,v\n"
     );
 }
 
@@ -314,4 +314,52 @@ fn trace_and_check_give_the_same_output_for_any_thread_count() {
         })
         .collect();
     assert_eq!(checks[0], checks[1]);
+}
+
+/// On an instanced scene a hit names the flattened scene's primitive and the instance
+/// that holds it, and the two-level spelling answers as every structure does.
+#[test]
+fn trace_names_the_instance_of_a_hit() {
+    let dir = tempfile::tempdir().unwrap();
+    // builtin:ellipsoids?n=1 has two ground triangles, then the one ellipsoid (id 2),
+    // standing above the origin.
+    let rays = write(
+        dir.path(),
+        "rays.csv",
+        "ox,oy,oz,dx,dy,dz\n0,10,0,0,-1,0\n4,10,0,0,-1,0\n",
+    );
+    let out = dir.path().join("hits.csv");
+    let o = raylab(&[
+        "trace",
+        "--scene",
+        "builtin:ellipsoids?n=1",
+        "--rays",
+        rays.to_str().unwrap(),
+        "--accel",
+        "naive,two-level:top=kd-sah,bottom=grid",
+        "--query",
+        "closest",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&out).unwrap();
+    let rows: Vec<Vec<&str>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len(), 4, "{text}");
+    for r in &rows {
+        let (prim, instance) = (r[r.len() - 5], r[r.len() - 4]);
+        match r[0] {
+            "0" => assert_eq!((prim, instance), ("2", "0"), "{text}"),
+            _ => assert!(prim == "0" || prim == "1" && instance.is_empty(), "{text}"),
+        }
+    }
+    assert!(
+        stdout(&o).contains("all structures agree on every ray"),
+        "{}",
+        stdout(&o)
+    );
 }

@@ -151,7 +151,10 @@ fn instanced_and_flattened_scenes_agree_within_the_transform_bound() {
     let u = f64::from(f32::EPSILON) / 2.0;
     let mut disagreements = 0;
     let mut compared = 0;
-    for name in ["builtin:instances?n=24&tris=200", "builtin:instances?n=100&tris=400&seed=3"] {
+    for name in [
+        "builtin:instances?n=24&tris=200",
+        "builtin:instances?n=100&tris=400&seed=3",
+    ] {
         let scene = raylab_datasets::resolve(name).unwrap();
         let flat = scene.prims.flatten().unwrap();
         let inst = Built::naive(&scene.prims);
@@ -165,22 +168,28 @@ fn instanced_and_flattened_scenes_agree_within_the_transform_bound() {
                 // The slack, in world units along the ray, for a hit on `prim` at `t`.
                 let slack = |prim: u32, t: f32| {
                     let tri = flat_triangle(&flat.prims, flat.ids[prim as usize]);
-                    let r = tri.v.iter().map(|v| v.abs().max_element()).fold(0.0, f32::max);
-                    let kappa = scene
-                        .prims
-                        .resolve(prim)
-                        .1
-                        .map_or(1.0, |xf| condition(&xf));
+                    let r = tri
+                        .v
+                        .iter()
+                        .map(|v| v.abs().max_element())
+                        .fold(0.0, f32::max);
+                    let kappa = scene.prims.resolve(prim).1.map_or(1.0, |xf| condition(&xf));
                     C * u * kappa * (f64::from(ray.origin.length() + t * ray.dir.length() + r))
                 };
                 let same = match (a, b) {
                     (None, None) => true,
                     (Some(a), Some(b)) if flat.ids[a.prim as usize] == b.prim => {
                         let tri = flat_triangle(&flat.prims, b.prim);
-                        let cos = f64::from(tri.normal().normalize().dot(ray.dir.normalize()).abs());
+                        let cos =
+                            f64::from(tri.normal().normalize().dot(ray.dir.normalize()).abs());
                         let bound = slack(a.prim, a.t) / (f64::from(ray.dir.length()) * cos);
                         let dt = f64::from((a.t - b.t).abs());
-                        assert!(dt <= bound, "{name} {kind}: t {} vs {} beyond {bound}", a.t, b.t);
+                        assert!(
+                            dt <= bound,
+                            "{name} {kind}: t {} vs {} beyond {bound}",
+                            a.t,
+                            b.t
+                        );
                         true
                     }
                     _ => false,
@@ -198,12 +207,16 @@ fn instanced_and_flattened_scenes_agree_within_the_transform_bound() {
                     let margin = reference::triangle(&tri, &unbounded(ray)).margin;
                     margin <= slack(prim, t) / altitude(&tri)
                 };
-                let inverse = |flat_id: u32| flat.ids.iter().position(|&f| f == flat_id).unwrap() as u32;
+                let inverse =
+                    |flat_id: u32| flat.ids.iter().position(|&f| f == flat_id).unwrap() as u32;
                 let excused = a.is_some_and(|a| near_edge(a.prim, a.t))
                     || b.is_some_and(|b| near_edge(inverse(b.prim), b.t))
                     || matches!((a, b), (Some(a), Some(b))
                         if f64::from((a.t - b.t).abs()) <= slack(a.prim, a.t) / f64::from(ray.dir.length()));
-                assert!(excused, "{name} {kind}: instanced {a:?}, flattened {b:?}, ray {ray:?}");
+                assert!(
+                    excused,
+                    "{name} {kind}: instanced {a:?}, flattened {b:?}, ray {ray:?}"
+                );
             }
         }
     }
