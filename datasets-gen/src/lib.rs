@@ -230,7 +230,8 @@ pub fn not_fetched(name: &str) -> Option<ResolveError> {
 }
 
 /// Resolves a scene name to a scene: a built-in, a real mesh or a scene file (relative
-/// paths are taken from the current directory).
+/// paths are taken from the current directory); `flat:` before any of them flattens its
+/// instances into world-space primitives ([`Scene::flattened`]).
 pub fn resolve(name: &str) -> Result<Scene, ResolveError> {
     resolve_in(name, Path::new(""), 0)
 }
@@ -239,6 +240,17 @@ pub fn resolve(name: &str) -> Result<Scene, ResolveError> {
 fn resolve_in(name: &str, base: &Path, depth: usize) -> Result<Scene, ResolveError> {
     if depth > MAX_NESTING {
         return Err(ResolveError::NestedTooDeep(name.into()));
+    }
+    if let Some(inner) = name.strip_prefix("flat:") {
+        let scene = resolve_in(inner, base, depth)?;
+        let mut flat = scene
+            .flattened()
+            .map_err(|source| ResolveError::Primitives {
+                name: name.into(),
+                source,
+            })?;
+        flat.name = name.into();
+        return Ok(flat);
     }
     if let Some(real) = name.strip_prefix("real:") {
         let path = real_path(real).ok_or_else(|| ResolveError::UnknownReal {
@@ -321,6 +333,22 @@ pub fn builtin_names() -> Vec<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn flat_names_flatten_instances_and_keep_materials() {
+        let name = "builtin:instances?n=5&tris=200";
+        let inst = resolve(name).unwrap();
+        let flat = resolve(&format!("flat:{name}")).unwrap();
+        assert!(!flat.prims.has_instances());
+        assert_eq!(flat.prims.len(), inst.prims.flat_len());
+        assert_eq!(flat.name, format!("flat:{name}"));
+        flat.validate().unwrap();
+        for id in 0..flat.prims.len() as u32 {
+            assert_eq!(flat.material_of(id), inst.material_of(id), "prim {id}");
+        }
+        let e = resolve("flat:builtin:ellipsoids?n=2").unwrap_err().to_string();
+        assert!(e.contains("ellipsoid"), "{e}");
+    }
 
     #[test]
     fn every_generator_builds_with_its_defaults() {

@@ -174,6 +174,24 @@ impl Scene {
         }
     }
 
+    /// The scene with every instance's primitives moved into the world
+    /// ([`PrimitiveSet::flatten`]), each keeping the material it had: what an instanced
+    /// scene is compared with, in memory, build time and trace time.
+    pub fn flattened(&self) -> Result<Scene, raylab_geom::PrimitiveError> {
+        let flat = self.prims.flatten()?;
+        let mut prim_materials = vec![0; flat.prims.len()];
+        for (prim, &id) in flat.ids.iter().enumerate() {
+            prim_materials[id as usize] = self.material_of(prim as u32);
+        }
+        Ok(Scene {
+            name: self.name.clone(),
+            prims: flat.prims,
+            prim_materials,
+            object_materials: Vec::new(),
+            ..self.clone()
+        })
+    }
+
     /// Number of degenerate (zero-area) triangles: kept, because the kernels guarantee
     /// they never hit, and counted so a load summary can say how many there are.
     pub fn degenerate_triangles(&self) -> usize {
