@@ -346,7 +346,9 @@ mod tests {
         for id in 0..flat.prims.len() as u32 {
             assert_eq!(flat.material_of(id), inst.material_of(id), "prim {id}");
         }
-        let e = resolve("flat:builtin:ellipsoids?n=2").unwrap_err().to_string();
+        let e = resolve("flat:builtin:ellipsoids?n=2")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("ellipsoid"), "{e}");
     }
 

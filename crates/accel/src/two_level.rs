@@ -143,6 +143,28 @@ impl TwoLevel {
         )
     }
 
+    /// The top level refitted to `prims` (the same objects and instance count, placed
+    /// anew) instead of rebuilt: only a binary `bvh` top level refits
+    /// ([`crate::bvh::Bvh::refitted`]); any other says so.
+    pub fn refit_top(&self, prims: &PrimitiveSet) -> Result<TwoLevel, String> {
+        let AnyAccel::Bvh(old) = self.top() else {
+            return Err(format!(
+                "{} does not refit: only bvh:width=2 does",
+                self.top_config.name()
+            ));
+        };
+        let bound = bound_to(prims, &self.bottoms);
+        let start = Instant::now();
+        let top = Owned::try_new(Arc::new(bound), |set| old.refitted(set).map(AnyAccel::Bvh))?;
+        Ok(TwoLevel {
+            top,
+            bottoms: self.bottoms.clone(),
+            top_config: self.top_config.clone(),
+            bottoms_time: self.bottoms_time,
+            top_time: start.elapsed(),
+        })
+    }
+
     fn over(
         prims: &PrimitiveSet,
         top: &AccelConfig,
@@ -156,12 +178,7 @@ impl TwoLevel {
                 prims.objects().len()
             ));
         }
-        let bound = prims.bind(
-            bottoms
-                .iter()
-                .map(|b| b.clone() as Arc<dyn Object>)
-                .collect(),
-        );
+        let bound = bound_to(prims, &bottoms);
         let start = Instant::now();
         let top_built = Owned::try_new(Arc::new(bound), |set| (top.entry().build)(top, set))?;
         Ok(TwoLevel {
@@ -190,6 +207,16 @@ impl TwoLevel {
             ..self.top().info()
         }
     }
+}
+
+/// `prims` with `bottoms` answering for its objects.
+fn bound_to(prims: &PrimitiveSet, bottoms: &[Arc<Bottom>]) -> PrimitiveSet {
+    prims.bind(
+        bottoms
+            .iter()
+            .map(|b| b.clone() as Arc<dyn Object>)
+            .collect(),
+    )
 }
 
 impl Accelerator for TwoLevel {
@@ -261,5 +288,80 @@ impl Accelerator for TwoLevel {
 
     fn own_kernels(&self) -> bool {
         self.bottoms.iter().all(|b| b.accel().own_kernels())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::verify::Answers;
+    use raylab_geom::{Instance, Transform, Triangle, Vec3};
+
+    /// Twelve turned unit squares of four triangles each, in a row along x, moved
+    /// `step` units along y one by one.
+    fn row(step: f32) -> PrimitiveSet {
+        let v = |x: f32, y: f32| Vec3::new(x, y, 0.0);
+        let square = PrimitiveSet::new(
+            vec![
+                Triangle::new(v(0.0, 0.0), v(1.0, 0.0), v(0.5, 0.5)),
+                Triangle::new(v(1.0, 0.0), v(1.0, 1.0), v(0.5, 0.5)),
+                Triangle::new(v(1.0, 1.0), v(0.0, 1.0), v(0.5, 0.5)),
+                Triangle::new(v(0.0, 1.0), v(0.0, 0.0), v(0.5, 0.5)),
+            ],
+            vec![],
+        )
+        .unwrap();
+        let instances = (0..12)
+            .map(|i| Instance {
+                object: 0,
+                transform: Transform::placement(
+                    Vec3::new(2.0 * i as f32, step * i as f32, 0.0),
+                    Vec3::new(0.0, 20.0 * i as f32, 0.0),
+                    Vec3::new(1.0, 1.5, 1.0),
+                )
+                .unwrap(),
+            })
+            .collect();
+        PrimitiveSet::instanced(vec![], vec![], vec![Arc::new(square)], instances).unwrap()
+    }
+
+    fn rays() -> Vec<Ray> {
+        (0..2000)
+            .map(|i| {
+                let x = -1.0 + 26.0 * (i as f32 / 2000.0);
+                let y = -1.0 + 12.0 * ((i * 7919 % 2000) as f32 / 2000.0);
+                Ray::new(Vec3::new(x, y, -5.0), Vec3::new(0.01, 0.02, 1.0))
+            })
+            .collect()
+    }
+
+    #[test]
+    fn rebuilt_and_refitted_top_levels_answer_as_naive_over_the_moved_instances() {
+        let (before, after) = (row(0.0), row(0.8));
+        let binary = AccelConfig::parse("bvh:width=2").unwrap();
+        let first =
+            TwoLevel::build(&before, &binary, &AccelConfig::parse("kd-sah").unwrap()).unwrap();
+        let rebuilt = first.rebuild_top(&after).unwrap();
+        let refitted = first.refit_top(&after).unwrap();
+        let naive = crate::Built::naive(&after);
+        let mut hits = 0;
+        for r in rays() {
+            let want = Answers::of(&naive.accel, &r);
+            hits += usize::from(want.closest.is_some());
+            for got in [&rebuilt, &refitted] {
+                assert!(
+                    !want.compare(&Answers::of(got, &r)).any_difference(),
+                    "{r:?}"
+                );
+            }
+        }
+        assert!(hits > 40, "only {hits} rays hit");
+        assert_eq!(first.bottoms().len(), 1);
+        assert!(
+            Arc::ptr_eq(&first.bottoms()[0], &refitted.bottoms()[0]),
+            "bottoms are reused"
+        );
+        let wide = TwoLevel::build(&before, &AccelConfig::parse("bvh").unwrap(), &binary).unwrap();
+        assert!(wide.refit_top(&after).unwrap_err().contains("width=2"));
     }
 }

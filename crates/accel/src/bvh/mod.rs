@@ -354,6 +354,52 @@ impl<'p> Bvh<'p> {
         })
     }
 
+    /// This tree over `prims`, a set with the same ids whose primitives have moved (an
+    /// animation's instances placed anew): the topology kept and every box recomputed
+    /// from the leaves up (a refit; Wald, Boulos & Shirley 2007, "Ray tracing deformable
+    /// scenes using dynamic bounding volume hierarchies"), one pass over the nodes
+    /// instead of a build, tracing worse the further the motion strays from the tree it
+    /// was built for. The binary form refits; a wide form says it does not.
+    pub fn refitted<'q>(&self, prims: &'q PrimitiveSet) -> Result<Bvh<'q>, String> {
+        if prims.len() != self.prims.len() {
+            return Err(format!(
+                "refit over {} primitives of a tree built over {}",
+                prims.len(),
+                self.prims.len()
+            ));
+        }
+        let Form::Binary { pairs, depth } = &self.form else {
+            return Err("only the binary form (width=2) refits".into());
+        };
+        let mut pairs = pairs.clone();
+        // Children always follow their parent (`flatten`), so a reverse walk meets them
+        // first. Slot 1 is the root's padding sibling.
+        for index in (0..2 * pairs.len()).rev().filter(|&i| i != 1) {
+            let node = pairs[index / 2].0[index % 2];
+            let bounds = if node.is_leaf() {
+                let ids = &self.prim_ids[node.offset as usize..][..node.count as usize];
+                ids.iter()
+                    .map(|&id| prims.prim_bounds(id))
+                    .fold(raylab_geom::Aabb::EMPTY, raylab_geom::Aabb::union)
+            } else {
+                let first = node.offset as usize;
+                let [a, b] = &pairs[first / 2].0;
+                a.bounds.union(b.bounds)
+            };
+            pairs[index / 2].0[index % 2].bounds = bounds;
+        }
+        Ok(Bvh {
+            prims,
+            form: Form::Binary {
+                pairs,
+                depth: *depth,
+            },
+            prim_ids: self.prim_ids.clone(),
+            config: self.config,
+            simd: self.simd,
+        })
+    }
+
     /// Builds over `prims` with `config`, whose instruction set (if any) this CPU has.
     pub fn build(prims: &'p PrimitiveSet, config: BvhConfig) -> Self {
         Self::try_build(prims, config).unwrap_or_else(|e| panic!("bvh: {e}"))
