@@ -388,7 +388,7 @@ fn records(rows: &[Row], scene: &Scene, kind: &str, args: &BenchArgs, commit: &s
             let mut row = Record {
                 experiment: args.experiment.clone(),
                 scene: scene.name.clone(),
-                prims: scene.prims.len() as u64,
+                prims: scene.prims.flat_len() as u64,
                 accel: r.config.name().to_owned(),
                 params: r.config.params_string(),
                 ray_kind: kind.to_owned(),
@@ -401,7 +401,10 @@ fn records(rows: &[Row], scene: &Scene, kind: &str, args: &BenchArgs, commit: &s
                 boxes_per_ray: r.boxes_per_ray,
                 prims_per_ray: r.prims_per_ray,
                 mem_bytes: Some(r.info.bytes),
-                bytes_per_prim: crate::record::per_prim(r.info.bytes, scene.prims.len() as u64),
+                bytes_per_prim: crate::record::per_prim(
+                    r.info.bytes,
+                    scene.prims.flat_len() as u64,
+                ),
                 sah_cost: r.info.sah_cost,
                 isa: crate::record::isa_column(r.info.isa),
                 measured_cost: r.boxes_per_ray.zip(r.prims_per_ray).map(|(b, p)| {

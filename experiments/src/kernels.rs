@@ -380,7 +380,7 @@ pub fn measure(scene: &Scene, exp: &Experiment, threads: usize, seed: u64) -> Re
                     let mut row = Record {
                         experiment: exp.kind.name().into(),
                         scene: scene.name.clone(),
-                        prims: scene.prims.len() as u64,
+                        prims: scene.prims.flat_len() as u64,
                         accel: "naive".into(),
                         ray_kind: set.into(),
                         rays: rays.len() as u64,

@@ -6,6 +6,7 @@
 //! clap, and every error this binary reports as one `raylab: error: ...` line).
 
 mod analysis;
+mod animation;
 mod args;
 mod bench;
 mod check;

@@ -386,7 +386,7 @@ fn measure_one(
             let mut row = Record {
                 experiment: m.exp.kind.name().into(),
                 scene: m.scene.name.clone(),
-                prims: m.scene.prims.len() as u64,
+                prims: m.scene.prims.flat_len() as u64,
                 accel: m.config.name().into(),
                 params: m.config.params_string(),
                 ray_kind: m.way.name().into(),

@@ -378,7 +378,7 @@ impl RowBase<'_> {
         let mut row = Record {
             experiment: self.exp.kind.name().into(),
             scene: self.scene.name.clone(),
-            prims: self.scene.prims.len() as u64,
+            prims: self.scene.prims.flat_len() as u64,
             accel: self.config.name().into(),
             params: self.config.params_string(),
             ray_kind: "render".into(),

@@ -45,6 +45,9 @@ fn caption(kind: Kind) -> &'static str {
         Kind::Threads => {
             "Build and trace speed-up over one thread, and efficiency (speed-up ÷ threads), per structure; serial builds are marked."
         }
+        Kind::Animation => {
+            "Instances moving over frames (two keyframes each, linear between): each frame the top level over the instances is rebuilt, or the first frame's tree refitted, or the scene flattened and built whole; the update's time, then the trace time and work of the same rays after it. The bottom levels are built once and are not in the update times."
+        }
         Kind::Ablation => {
             "Render time and rays traced with every skip rule on, each one off alone, and all off; every image was asserted bit-identical to the one with all on."
         }
@@ -359,6 +362,9 @@ pub fn render(p: &Provenance, sections: &[Section], elapsed: Duration) -> String
             }
             Kind::OffsetEpsilon => {
                 let _ = writeln!(out, "{}", crate::offsets::table(&s.rows));
+            }
+            Kind::Animation => {
+                let _ = writeln!(out, "{}", crate::animation::table(&s.rows));
             }
             Kind::RenderTermination => {
                 let _ = writeln!(

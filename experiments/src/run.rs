@@ -16,7 +16,7 @@ use crate::record::{Record, to_csv};
 use crate::shard::{self, Shard, ShardRecord, SlotRows};
 use crate::spec::{DEFAULT_SPEC, Experiment, Kind, Spec};
 use crate::sweep::{self, Cells, UnitBlock};
-use crate::{kernels, offsets, plot, renders, report};
+use crate::{animation, kernels, offsets, plot, renders, report};
 use anyhow::{Context, Result};
 use raylab_scene::Scene;
 use std::collections::{HashMap, HashSet};
@@ -161,6 +161,7 @@ fn keep_shard(
         costs.push(match exp.kind {
             Kind::KernelPrecision => kernels::cost(exp, prims(&p.scene), p.threads)?,
             Kind::OffsetEpsilon => offsets::cost(exp, prims(&p.scene), p.threads)?,
+            Kind::Animation => animation::cost(exp, prims(&p.scene), p.threads)?,
             _ => renders::cost(exp, prims(&p.scene), p.threads)?,
         });
     }
@@ -514,6 +515,7 @@ fn measure_other(
         slots[p.slot] = Some(match exp.kind {
             Kind::KernelPrecision => kernels::measure(scene, exp, p.threads, seed)?,
             Kind::OffsetEpsilon => offsets::measure(scene, exp, p.threads, seed)?,
+            Kind::Animation => animation::measure(scene, exp, p.threads, seed)?,
             _ => renders::measure(scene, exp, p.threads, seed, dir)?,
         });
         bar.inc(1);

@@ -16,6 +16,8 @@ pub const QUICK_BLOCKS: usize = 3;
 
 /// The most timing processes an experiment may ask for.
 const MAX_BLOCKS: usize = 100;
+/// Frames an animation may have.
+const MAX_FRAMES: usize = 10_000;
 use crate::provenance::SpecIdentity;
 
 /// A suite of experiments.
@@ -57,6 +59,9 @@ pub enum Kind {
     Ablation,
     /// Build and trace time against the number of threads: speed-up and efficiency.
     Threads,
+    /// Instances moving over frames: rebuilding or refitting the top level over them, or
+    /// flattening the scene, and the trace time after each.
+    Animation,
 }
 
 impl Kind {
@@ -72,6 +77,7 @@ impl Kind {
             Kind::RenderTermination => "render-termination",
             Kind::Ablation => "ablation",
             Kind::Threads => "threads",
+            Kind::Animation => "animation",
         }
     }
 }
@@ -137,8 +143,27 @@ pub struct Experiment {
     /// blocks and the pooled passes, for specs too large to repeat more.
     #[serde(default = "default_block_rounds")]
     pub block_rounds: usize,
+    /// Frames of an `animation` (at least 1).
+    #[serde(default = "default_frames", skip_serializing_if = "is_default_frames")]
+    pub frames: usize,
+    /// How far an `animation`'s instances move by its last frame, in spacings of the
+    /// instances (the scene's extent over the square root of their count).
+    #[serde(default = "default_motion", skip_serializing_if = "is_default_motion")]
+    pub motion: f32,
 }
 
+fn default_frames() -> usize {
+    8
+}
+fn is_default_frames(n: &usize) -> bool {
+    *n == default_frames()
+}
+fn default_motion() -> f32 {
+    1.0
+}
+fn is_default_motion(m: &f32) -> bool {
+    *m == default_motion()
+}
 fn default_seed() -> u64 {
     1
 }
@@ -349,6 +374,12 @@ impl Spec {
             if e.pass_rays == 0 || e.pass_rays as u64 > MAX_RAYS {
                 bail!("{at}: pass_rays: {} is not in 1..={MAX_RAYS}", e.pass_rays);
             }
+            if e.frames == 0 || e.frames > MAX_FRAMES {
+                bail!("{at}: frames: {} is not in 1..={MAX_FRAMES}", e.frames);
+            }
+            if !(e.motion.is_finite() && e.motion >= 0.0) {
+                bail!("{at}: motion: must be a finite number of spacings >= 0");
+            }
             if !(e.cell_seconds.is_finite() && e.cell_seconds >= 0.0) {
                 bail!("{at}: cell_seconds: must be a finite number of seconds >= 0");
             }
@@ -396,6 +427,8 @@ pub(crate) mod tests {
             blocks: 1,
             pass_rays: 1,
             block_rounds: 1,
+            frames: default_frames(),
+            motion: default_motion(),
         }
     }
 

@@ -35,7 +35,11 @@ use std::time::Duration;
 pub fn times_structures(kind: Kind) -> bool {
     !matches!(
         kind,
-        Kind::KernelPrecision | Kind::OffsetEpsilon | Kind::RenderTermination | Kind::Ablation
+        Kind::KernelPrecision
+            | Kind::OffsetEpsilon
+            | Kind::RenderTermination
+            | Kind::Ablation
+            | Kind::Animation
     )
 }
 
@@ -628,7 +632,7 @@ impl Unit<'_> {
             let mut row = Record {
                 experiment: exp.kind.name().into(),
                 scene: scene.name.clone(),
-                prims: scene.prims.len() as u64,
+                prims: scene.prims.flat_len() as u64,
                 accel: config.name().into(),
                 params: config.params_string(),
                 ray_kind: kind.name().into(),
@@ -643,7 +647,7 @@ impl Unit<'_> {
                 boxes_per_ray: c.boxes.map(|x| x as f64 / n),
                 prims_per_ray: c.prims.map(|x| x as f64 / n),
                 mem_bytes: Some(c.bytes),
-                bytes_per_prim: crate::record::per_prim(c.bytes, scene.prims.len() as u64),
+                bytes_per_prim: crate::record::per_prim(c.bytes, scene.prims.flat_len() as u64),
                 sah_cost: c.sah_cost,
                 isa: c.isa.clone(),
                 parallel_build: Some(c.parallel_build),

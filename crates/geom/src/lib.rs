@@ -29,7 +29,7 @@ pub mod transform;
 pub mod triangle;
 
 pub use aabb::Aabb;
-pub use glam::{DVec3, Vec3};
+pub use glam::{Affine3A, DVec3, Vec3};
 pub use hit::Hit;
 pub use offset::{offset_fixed, offset_ray_origin};
 pub use params::{ParamError, Params};

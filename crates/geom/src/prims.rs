@@ -295,6 +295,9 @@ impl PrimitiveSet {
     /// The same set tested with another triangle kernel, in its objects too (whose
     /// bottom levels start over as [`Exhaustive`]).
     pub fn with_kernel(mut self, kernel: TriangleKernel) -> Self {
+        if kernel == self.kernel {
+            return self;
+        }
         self.kernel = kernel;
         if !self.objects.is_empty() {
             self.objects = self
@@ -309,6 +312,18 @@ impl PrimitiveSet {
                 .collect();
         }
         self
+    }
+
+    /// The same triangles, spheres and objects with `instances` in place of this set's
+    /// (an animation's next frame), each object answered by [`Exhaustive`] again.
+    pub fn placed_anew(&self, instances: Vec<Instance>) -> Result<PrimitiveSet, PrimitiveError> {
+        Ok(PrimitiveSet::instanced(
+            self.triangles.clone(),
+            self.spheres.clone(),
+            self.objects.clone(),
+            instances,
+        )?
+        .with_kernel(self.kernel))
     }
 
     /// The same set with `bottoms[k]` answering for object `k`: how a two-level structure

@@ -27,6 +27,7 @@ pub fn charts_for(records: &[Record]) -> Vec<(String, Chart)> {
         "kernel-precision" => studies::kernel_precision(records),
         "offset-epsilon" => studies::offset_epsilon(records),
         "render-termination" => studies::render_termination(records),
+        "animation" => studies::animation(records),
         _ => Vec::new(),
     };
     charts

@@ -1,7 +1,8 @@
-//! The charts of the three robustness studies, whose rows carry their settings in the
-//! `variant` column as `key=value` pairs: `kernel-precision` (a kernel at a placement of
-//! the scene), `offset-epsilon` (a self-intersection offset at a distance from the
-//! origin) and `render-termination` (a depth limit and a contribution cut-off).
+//! The charts of the studies whose rows carry their settings in the `variant` column as
+//! `key=value` pairs: `kernel-precision` (a kernel at a placement of the scene),
+//! `offset-epsilon` (a self-intersection offset at a distance from the origin),
+//! `render-termination` (a depth limit and a contribution cut-off) and `animation` (an
+//! update at a frame).
 
 use super::charts::{capital, file_safe, group, per_ray_us, scene_stem, short_scene, unique};
 use super::draw::{Axis, Chart, Colour, Marker, Pareto, Point, Reference, Series, Xy};
@@ -556,4 +557,88 @@ mod tests {
         assert_eq!(depth_cutoff(&r("depth=5,cutoff=0.02")), Some((5.0, 0.02)));
         assert_eq!(depth_cutoff(&r("reference depth=16")), None);
     }
+}
+
+/// The updates of `animation`, in the order their colours are given.
+const UPDATES: [&str; 3] = ["rebuild", "refit", "flatten"];
+
+/// Per scene, structure and ray kind: the trace time per ray after each update against
+/// the frame (refitting's degradation shows as its line rising away from rebuilding's),
+/// and the update's own time against the frame, both with their intervals.
+pub fn animation(records: &[Record]) -> Vec<(String, Chart)> {
+    let mut out = Vec::new();
+    let cells = group(records, |r| {
+        (
+            r.scene.clone(),
+            r.accel.clone(),
+            r.params.clone(),
+            r.ray_kind.clone(),
+        )
+    });
+    for ((scene, accel, params, kind), rows) in cells {
+        let label = if params.is_empty() {
+            accel.clone()
+        } else {
+            format!("{accel}:{params}")
+        };
+        let stem = format!(
+            "animation-{}-{}-{kind}",
+            file_safe(&scene_stem(&scene)),
+            file_safe(&label)
+        );
+        let updates = in_order(
+            unique(
+                rows.iter()
+                    .filter_map(|r| crate::animation::frame_of(r).map(|f| f.0)),
+            ),
+            &UPDATES,
+        );
+        let series_of = |value: &dyn Fn(&Record) -> Option<(f64, Option<(f64, f64)>)>| {
+            updates
+                .iter()
+                .enumerate()
+                .map(|(i, u)| {
+                    let mut points: Vec<(usize, Point)> = rows
+                        .iter()
+                        .filter_map(|r| {
+                            let (ru, f) = crate::animation::frame_of(r)?;
+                            let (v, ci) = value(r)?;
+                            (&ru == u).then(|| (f, Point::new(f as f64, v).y_ci(ci)))
+                        })
+                        .collect();
+                    points.sort_by_key(|p| p.0);
+                    Series::line(u, i, points.into_iter().map(|p| p.1).collect())
+                })
+                .collect::<Vec<_>>()
+        };
+        let trace = series_of(&|r| {
+            let (us, factor) = per_ray_us(r)?;
+            let ci = r
+                .trace_ms_ci_lo
+                .zip(r.trace_ms_ci_hi)
+                .map(|(lo, hi)| (lo * factor, hi * factor));
+            Some((us, ci))
+        });
+        let update = series_of(&|r| Some((r.build_ms?, r.build_ms_ci_lo.zip(r.build_ms_ci_hi))));
+        let where_ = format!("{}, {label}, {kind} rays", short_scene(&scene));
+        out.push((
+            format!("{stem}-trace"),
+            Chart::Xy(Xy::new(
+                format!("Trace time after each update: {where_}"),
+                Axis::plain("frame", ""),
+                Axis::lower("trace time per ray", "µs"),
+                trace,
+            )),
+        ));
+        out.push((
+            format!("{stem}-update"),
+            Chart::Xy(Xy::new(
+                format!("Time to update the structure: {where_}"),
+                Axis::plain("frame", ""),
+                Axis::lower("update time", "ms"),
+                update,
+            )),
+        ));
+    }
+    out
 }
