@@ -1,10 +1,13 @@
 //! glTF 2.0 (`.gltf` with external or embedded base64 buffers, `.glb`) through `gltf`.
 //!
 //! The default scene (or the first, or every root node when there is none) is walked
-//! depth-first in node order; each mesh primitive is transformed by its node's world
-//! matrix, so the hierarchy is flattened. Triangles, strips and fans are read; points and
-//! lines are skipped and noted. Triangle ids follow node order, then primitive order,
-//! then index order. Textures are ignored and noted. Buffers are read by this module
+//! depth-first in node order; a mesh that one node refers to has its primitives
+//! transformed by the node's world matrix into the scene's own triangles, and a mesh
+//! that several nodes refer to becomes one object, read once in its own frame, with an
+//! instance per node (the node's world matrix as its transform). Triangles, strips and
+//! fans are read; points and lines are skipped and noted. Triangle ids follow node
+//! order, then primitive order, then index order; instances' triangles follow all of
+//! those, in node order. Textures are ignored and noted. Buffers are read by this module
 //! (the crate's `import` feature would also decode every image, which tracing never uses).
 //!
 //! Materials follow the PBR-to-Whitted table of [`from_pbr`].
@@ -102,6 +105,8 @@ pub fn load(path: &Path, file: &str) -> Result<Parts, LoadError> {
         parts: Parts::default(),
         lights: Vec::new(),
         default_material: None,
+        mesh_uses: vec![0; gltf.document.meshes().len()],
+        mesh_objects: std::collections::HashMap::new(),
     };
     for m in gltf.document.materials() {
         loader.parts.materials.push(from_pbr(&m));
@@ -131,6 +136,9 @@ pub fn load(path: &Path, file: &str) -> Result<Parts, LoadError> {
                 .collect()
         }
     };
+    for node in &roots {
+        walk::count_mesh_uses(node, &mut loader.mesh_uses, 0);
+    }
     for node in roots {
         loader.walk(&node, Mat4::IDENTITY, 0)?;
     }

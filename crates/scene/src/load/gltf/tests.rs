@@ -242,3 +242,42 @@ fn gltf_1_files_are_refused_as_such() {
     ));
     assert!(e.contains("malformed glTF"), "{e}");
 }
+
+#[test]
+fn a_mesh_that_several_nodes_use_is_one_object_with_an_instance_per_node() {
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "tri.bin", triangle_bin(0.0));
+    let json = document(Some("tri.bin"), 3, 2)
+        .replace(r#""nodes": [0, 2, 3]"#, r#""nodes": [0, 2, 3, 4]"#)
+        .replace(
+            r#"{"camera": 0, "translation": [0, 0, 9], "extensions": {"KHR_lights_punctual": {"light": 1}}}"#,
+            r#"{"camera": 0, "translation": [0, 0, 9], "extensions": {"KHR_lights_punctual": {"light": 1}}},
+{"mesh": 0, "translation": [0, 0, -3], "scale": [1, -1, 1]}"#,
+        );
+    let s = load_ok(&write(dir.path(), "two.gltf", json)).unwrap();
+    assert!(s.prims.triangles().is_empty());
+    assert_eq!((s.prims.objects().len(), s.prims.instances().len()), (1, 2));
+    assert_eq!(s.prims.flat_len(), 2);
+    let flat = s.flattened().unwrap();
+    let t = flat.prims.triangles();
+    // The first node's placement, as the flattening path gives it; the second mirrored
+    // in y, its winding swapped back.
+    assert_eq!(
+        t[0].v,
+        [
+            Vec3::new(10.0, 0.0, 0.0),
+            Vec3::new(12.0, 0.0, 0.0),
+            Vec3::new(10.0, 2.0, 0.0)
+        ]
+    );
+    assert_eq!(
+        t[1].v,
+        [
+            Vec3::new(0.0, 0.0, -3.0),
+            Vec3::new(0.0, -1.0, -3.0),
+            Vec3::new(1.0, 0.0, -3.0)
+        ]
+    );
+    let mirror = s.materials[s.material_of(1) as usize];
+    assert_eq!(mirror.reflectance, 1.0);
+}

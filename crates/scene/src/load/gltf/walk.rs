@@ -1,10 +1,16 @@
-//! The depth-first walk of the node hierarchy: world matrices, and the first camera met.
+//! The depth-first walk of the node hierarchy: world matrices, meshes placed once or
+//! instanced, and the first camera met.
 
 use super::element_name;
 use super::lights::FoundLight;
 use crate::camera::Camera;
 use crate::load::{LoadError, Parts};
-use glam::{Mat4, Vec3};
+use crate::mesh;
+use crate::scene::{INHERIT, ObjectMaterials};
+use glam::{Affine3A, Mat4, Vec3};
+use raylab_geom::{PrimitiveSet, Transform};
+use std::collections::HashMap;
+use std::sync::Arc;
 
 /// The walk's state.
 pub(super) struct Loader<'a> {
@@ -14,6 +20,23 @@ pub(super) struct Loader<'a> {
     pub(super) lights: Vec<FoundLight>,
     /// Index of the glTF default material, once a primitive without one needs it.
     pub(super) default_material: Option<u32>,
+    /// How many nodes of the walked hierarchy refer to each mesh.
+    pub(super) mesh_uses: Vec<usize>,
+    /// The object made of each mesh that more than one node refers to.
+    pub(super) mesh_objects: HashMap<usize, u32>,
+}
+
+/// Counts, into `uses`, the nodes under `node` (itself included) that refer to each mesh.
+pub(super) fn count_mesh_uses(node: &gltf::Node, uses: &mut [usize], depth: usize) {
+    if depth > MAX_NODE_DEPTH {
+        return;
+    }
+    if let Some(m) = node.mesh() {
+        uses[m.index()] += 1;
+    }
+    for child in node.children() {
+        count_mesh_uses(&child, uses, depth + 1);
+    }
 }
 
 /// Node hierarchies deeper than this are refused: they are cycles (which the format
@@ -40,8 +63,15 @@ impl Loader<'_> {
             return Err(LoadError::at(self.file, place, "NaN or infinite transform"));
         }
         if let Some(mesh) = node.mesh() {
-            for prim in mesh.primitives() {
-                self.primitive(&mesh, &prim, &world)?;
+            if self.mesh_uses[mesh.index()] > 1 {
+                let object = self.object_of(&mesh)?;
+                let transform = Transform::new(Affine3A::from_mat4(world))
+                    .map_err(|_| LoadError::at(self.file, &place, "transform is not invertible"))?;
+                self.parts.add_instance(object, transform, INHERIT);
+            } else {
+                for prim in mesh.primitives() {
+                    self.primitive(&mesh, &prim, &world)?;
+                }
             }
         }
         if let Some(light) = node.light() {
@@ -71,5 +101,37 @@ impl Loader<'_> {
             self.walk(&child, world, depth + 1)?;
         }
         Ok(())
+    }
+
+    /// The object of a mesh that several nodes refer to: its primitives read once, in
+    /// the mesh's own frame.
+    fn object_of(&mut self, mesh: &gltf::Mesh) -> Result<u32, LoadError> {
+        if let Some(&k) = self.mesh_objects.get(&mesh.index()) {
+            return Ok(k);
+        }
+        // The primitives are read as the placed ones are, into the parts, and moved out.
+        let (tris, mats) = (
+            std::mem::take(&mut self.parts.triangles),
+            std::mem::take(&mut self.parts.triangle_materials),
+        );
+        let read = mesh
+            .primitives()
+            .try_for_each(|prim| self.primitive(mesh, &prim, &Mat4::IDENTITY));
+        let own = std::mem::replace(&mut self.parts.triangles, tris);
+        let own_materials = std::mem::replace(&mut self.parts.triangle_materials, mats);
+        read?;
+        let place = element_name("mesh", Some(mesh.index()), mesh.name());
+        let closed = mesh::is_closed(&own);
+        let prims = PrimitiveSet::new(own, Vec::new())
+            .map_err(|e| LoadError::at(self.file, &place, e.to_string()))?;
+        self.parts.objects.push(Arc::new(prims));
+        self.parts.object_materials.push(ObjectMaterials {
+            prims: own_materials,
+            objects: Vec::new(),
+        });
+        self.parts.objects_closed.push(closed);
+        let k = self.parts.objects.len() as u32 - 1;
+        self.mesh_objects.insert(mesh.index(), k);
+        Ok(k)
     }
 }
