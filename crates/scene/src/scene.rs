@@ -206,8 +206,19 @@ impl Scene {
     pub fn summary(&self) -> String {
         let tris = self.prims.triangles().len();
         let spheres = self.prims.spheres().len();
+        let instances = if self.prims.has_instances() {
+            format!(
+                ", {} instances of {} objects; {} prims, {} triangles flattened",
+                self.prims.instances().len(),
+                self.prims.objects().len(),
+                self.prims.flat_len(),
+                self.prims.flat_triangles()
+            )
+        } else {
+            String::new()
+        };
         let mut s = format!(
-            "{}: {} prims ({tris} triangles, {spheres} spheres), {} planes, {} materials, {} lights",
+            "{}: {} prims ({tris} triangles, {spheres} spheres{instances}), {} planes, {} materials, {} lights",
             self.name,
             self.prims.len(),
             self.planes.len(),

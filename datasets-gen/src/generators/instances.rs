@@ -3,7 +3,7 @@
 //!
 //! `instances`: a field of teapots, tori and icospheres at seeded random places, turns
 //! and non-uniform scales on a ground quad; at its defaults over 100 million triangles
-//! when flattened, stored as three objects of about 12,000, 2,000 and 1,280 triangles
+//! when flattened, stored as three objects of 30,800, 1,936 and 1,280 triangles
 //! and 10,000 transforms.
 //!
 //! `ellipsoids`: one unit sphere placed many times under non-uniform scales and turns
@@ -34,7 +34,7 @@ pub const INSTANCES: Generator = Generator {
         },
         ParamDoc {
             name: "tris",
-            default: "12000",
+            default: "30000",
             about: "target triangle count of the teapot object (64..=1000000)",
         },
         SEED,
