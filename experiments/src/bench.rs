@@ -435,18 +435,21 @@ fn write_table(
     kind: &str,
     rows: &[Row],
 ) -> std::io::Result<()> {
+    let mib = |b: u64| b as f64 / (1024.0 * 1024.0);
     writeln!(
         out,
-        "{} ({} prims), {} rays, {}",
+        "{} ({} prims, {:.1} MiB of primitives), {} rays, {}",
         scene.name,
-        scene.prims.len(),
+        scene.prims.flat_len(),
+        mib(scene.prims.bytes()),
         kind,
         crate::provenance::cpu_model()
     )?;
-    const HEADER: [&str; 12] = [
+    const HEADER: [&str; 13] = [
         "accel",
         "rays",
         "build ms",
+        "MiB",
         "trace ms",
         "95% CI",
         "Mrays/s",
@@ -458,7 +461,7 @@ fn write_table(
         "mismatches",
     ];
     let opt = |v: Option<f64>| v.map_or("-".to_owned(), |x| format!("{x:.1}"));
-    let cells: Vec<[String; 12]> = rows
+    let cells: Vec<[String; 13]> = rows
         .iter()
         .map(|r| {
             let wall = r.wall();
@@ -467,6 +470,7 @@ fn write_table(
                 r.config.label(),
                 r.rays.to_string(),
                 Interval::of(&r.builds).map_or("-".into(), |b| format!("{:.1}", b.median)),
+                format!("{:.1}", mib(r.info.bytes)),
                 format!("{:.1}{flag}", wall.median),
                 format!("{:.1}-{:.1}", wall.lo, wall.hi),
                 format!("{:.3}", r.mrays_per_s()),
@@ -483,7 +487,7 @@ fn write_table(
             ]
         })
         .collect();
-    let mut right = [true; 12];
+    let mut right = [true; 13];
     right[0] = false;
     crate::table::write_aligned(out, HEADER, right, &cells)
 }

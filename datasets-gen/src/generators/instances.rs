@@ -158,9 +158,11 @@ fn instances(args: &mut Args) -> Result<Scene, ResolveError> {
         let colour = colours[rng.random_range(0..colours.len())];
         parts.add_instance(object, place(at, turn(&mut rng), scale), colour);
     }
+    // Low over one corner, looking across the field: near objects large, the far
+    // ones a texture.
     parts.camera = Some(Camera {
-        eye: Vec3::new(-0.9 * h, 0.35 * h + 6.0, 1.1 * h),
-        target: Vec3::new(0.1 * h, 0.0, -0.2 * h),
+        eye: Vec3::new(-h + 2.0, 0.06 * h + 4.0, h - 2.0),
+        target: Vec3::new(0.0, 0.0, 0.0),
         up: Vec3::Y,
         vfov_deg: 40.0,
     });
