@@ -522,45 +522,11 @@ pub fn render_termination(records: &[Record]) -> Vec<(String, Chart)> {
     out
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn settings_parse_from_the_variant() {
-        let v = "kernel=moller-trumbore,shift=1e4,scale=1e-4";
-        assert_eq!(setting(v, "kernel"), Some("moller-trumbore"));
-        assert_eq!(number(v, "shift"), Some(1e4));
-        assert_eq!(setting(v, "offset"), None);
-        let p = Placement {
-            shift: 1e6,
-            scale: 1e-4,
-        };
-        assert_eq!(p.label(), "1e6 ×1e-4");
-        let p = Placement {
-            shift: 100.0,
-            scale: 1.0,
-        };
-        assert_eq!(p.label(), "100");
-        let r = |variant: &str| Record {
-            variant: variant.into(),
-            ..Record::default()
-        };
-        assert_eq!(
-            Offset::of(&r("offset=fixed:1e-5,shift=0")),
-            Some(Offset::Fixed(1e-5))
-        );
-        assert_eq!(
-            Offset::of(&r("offset=error-bounded,shift=1e4")),
-            Some(Offset::ErrorBounded)
-        );
-        assert_eq!(depth_cutoff(&r("depth=5,cutoff=0.02")), Some((5.0, 0.02)));
-        assert_eq!(depth_cutoff(&r("reference depth=16")), None);
-    }
-}
-
 /// The updates of `animation`, in the order their colours are given.
 const UPDATES: [&str; 3] = ["rebuild", "refit", "flatten"];
+
+/// A row's value and its interval where both ends are known.
+type Valued = dyn Fn(&Record) -> Option<(f64, Option<(f64, f64)>)>;
 
 /// Per scene, structure and ray kind: the trace time per ray after each update against
 /// the frame (refitting's degradation shows as its line rising away from rebuilding's),
@@ -593,7 +559,7 @@ pub fn animation(records: &[Record]) -> Vec<(String, Chart)> {
             ),
             &UPDATES,
         );
-        let series_of = |value: &dyn Fn(&Record) -> Option<(f64, Option<(f64, f64)>)>| {
+        let series_of = |value: &Valued| {
             updates
                 .iter()
                 .enumerate()
@@ -641,4 +607,41 @@ pub fn animation(records: &[Record]) -> Vec<(String, Chart)> {
         ));
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn settings_parse_from_the_variant() {
+        let v = "kernel=moller-trumbore,shift=1e4,scale=1e-4";
+        assert_eq!(setting(v, "kernel"), Some("moller-trumbore"));
+        assert_eq!(number(v, "shift"), Some(1e4));
+        assert_eq!(setting(v, "offset"), None);
+        let p = Placement {
+            shift: 1e6,
+            scale: 1e-4,
+        };
+        assert_eq!(p.label(), "1e6 ×1e-4");
+        let p = Placement {
+            shift: 100.0,
+            scale: 1.0,
+        };
+        assert_eq!(p.label(), "100");
+        let r = |variant: &str| Record {
+            variant: variant.into(),
+            ..Record::default()
+        };
+        assert_eq!(
+            Offset::of(&r("offset=fixed:1e-5,shift=0")),
+            Some(Offset::Fixed(1e-5))
+        );
+        assert_eq!(
+            Offset::of(&r("offset=error-bounded,shift=1e4")),
+            Some(Offset::ErrorBounded)
+        );
+        assert_eq!(depth_cutoff(&r("depth=5,cutoff=0.02")), Some((5.0, 0.02)));
+        assert_eq!(depth_cutoff(&r("reference depth=16")), None);
+    }
 }
