@@ -17,10 +17,10 @@
 //! the others must match bit for bit.
 
 use crate::accelerator::{Accelerator, BuildInfo};
-use crate::any::AnyAccel;
+use crate::any::{AnyAccel, DynAccel};
 use crate::config::AccelConfig;
 use crate::prims::PrimitiveSet;
-use crate::stats::{Counted, Counters, NoStats, Stats};
+use crate::stats::{Counted, Counters, Stats};
 use raylab_geom::{Hit, Object, Ray};
 use rayon::prelude::*;
 use self_cell::self_cell;
@@ -63,12 +63,11 @@ impl Bottom {
     }
 }
 
+// The structure's own counted and uncounted entry points, as for a structure held
+// behind a trait object.
 impl Object for Bottom {
     fn closest(&self, ray: &Ray, counters: Option<&mut Counters>) -> Option<Hit> {
-        match counters {
-            Some(c) => self.accel().closest_hit(ray, c),
-            None => self.accel().closest_hit(ray, &mut NoStats),
-        }
+        self.accel().dyn_closest_hit(ray, counters)
     }
 
     fn each_hit(
@@ -77,17 +76,11 @@ impl Object for Bottom {
         counters: Option<&mut Counters>,
         f: &mut dyn FnMut(Hit) -> ControlFlow<()>,
     ) -> ControlFlow<()> {
-        match counters {
-            Some(c) => self.accel().for_each_hit(ray, c, f),
-            None => self.accel().for_each_hit(ray, &mut NoStats, f),
-        }
+        self.accel().dyn_for_each_hit(ray, counters, f)
     }
 
     fn any(&self, ray: &Ray, counters: Option<&mut Counters>) -> bool {
-        match counters {
-            Some(c) => self.accel().any_hit(ray, c),
-            None => self.accel().any_hit(ray, &mut NoStats),
-        }
+        self.accel().dyn_any_hit(ray, counters)
     }
 
     fn bytes(&self) -> u64 {
