@@ -729,7 +729,8 @@ impl PrimitiveSet {
         })
     }
 
-    /// Instance `k`'s hit `hit` and ray as its object sees them.
+    /// `hit` (primitive `local` of instance `instance`) and `ray`, as the instance's object
+    /// sees them: in its frame, with its own id and barycentrics.
     fn to_object(&self, instance: u32, local: u32, ray: &Ray, hit: &Hit) -> (&Placed, Ray, Hit) {
         let p = &self.instances[instance as usize];
         let object = &self.objects[p.object as usize];
