@@ -184,6 +184,55 @@ macro_rules! dispatch {
     };
 }
 
+/// The queries of every variant, compiled in this crate once, counted and uncounted,
+/// rather than in every crate that holds an `AnyAccel`: the generic methods below only
+/// pick one of these, so a caller's crate does not monomorphise every structure's walk
+/// (under every instruction set) for its own `Stats` and callback types again. That
+/// halved the test build of the crates that trace. The cost is one call per query,
+/// and a virtual call per hit of `for_each_hit`, which reports few.
+impl AnyAccel<'_> {
+    #[inline(never)]
+    fn closest_erased(&self, ray: &Ray, counters: Option<&mut Counters>) -> Option<Hit> {
+        match counters {
+            Some(c) => {
+                dispatch!(self, a => a.closest_hit(ray, c), d => d.dyn_closest_hit(ray, Some(c)))
+            }
+            None => {
+                dispatch!(self, a => a.closest_hit(ray, &mut NoStats), d => d.dyn_closest_hit(ray, None))
+            }
+        }
+    }
+
+    #[inline(never)]
+    fn for_each_erased(
+        &self,
+        ray: &Ray,
+        counters: Option<&mut Counters>,
+        f: &mut dyn FnMut(Hit) -> ControlFlow<()>,
+    ) -> ControlFlow<()> {
+        match counters {
+            Some(c) => {
+                dispatch!(self, a => a.for_each_hit(ray, c, &mut *f), d => d.dyn_for_each_hit(ray, Some(c), f))
+            }
+            None => {
+                dispatch!(self, a => a.for_each_hit(ray, &mut NoStats, &mut *f), d => d.dyn_for_each_hit(ray, None, f))
+            }
+        }
+    }
+
+    #[inline(never)]
+    fn any_erased(&self, ray: &Ray, counters: Option<&mut Counters>) -> bool {
+        match counters {
+            Some(c) => dispatch!(self, a => a.any_hit(ray, c), d => d.dyn_any_hit(ray, Some(c))),
+            None => {
+                dispatch!(self, a => a.any_hit(ray, &mut NoStats), d => d.dyn_any_hit(ray, None))
+            }
+        }
+    }
+}
+
+/// Counts reach the structure when `stats` is [`Counters`] (its [`Stats::counters`]), as
+/// for a [`DynAccel`]; any other `Stats` runs the uncounted walk.
 impl Accelerator for AnyAccel<'_> {
     fn prims(&self) -> &PrimitiveSet {
         dispatch!(self, a => a.prims(), d => d.dyn_prims())
@@ -191,7 +240,7 @@ impl Accelerator for AnyAccel<'_> {
 
     #[inline]
     fn closest_hit<S: Stats>(&self, ray: &Ray, stats: &mut S) -> Option<Hit> {
-        dispatch!(self, a => a.closest_hit(ray, stats), d => d.dyn_closest_hit(ray, stats.counters()))
+        self.closest_erased(ray, stats.counters())
     }
 
     #[inline]
@@ -201,12 +250,12 @@ impl Accelerator for AnyAccel<'_> {
         stats: &mut S,
         mut f: F,
     ) -> ControlFlow<()> {
-        dispatch!(self, a => a.for_each_hit(ray, stats, f), d => d.dyn_for_each_hit(ray, stats.counters(), &mut f))
+        self.for_each_erased(ray, stats.counters(), &mut f)
     }
 
     #[inline]
     fn any_hit<S: Stats>(&self, ray: &Ray, stats: &mut S) -> bool {
-        dispatch!(self, a => a.any_hit(ray, stats), d => d.dyn_any_hit(ray, stats.counters()))
+        self.any_erased(ray, stats.counters())
     }
 
     fn info(&self) -> BuildInfo {

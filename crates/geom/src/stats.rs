@@ -20,9 +20,9 @@ pub trait Stats {
     #[inline(always)]
     fn leaf_visited(&mut self) {}
     /// The totals behind this `Stats`, if it counts. A structure held behind a trait
-    /// object (`DynAccel` in raylab-accel) uses it to run its counted or its uncounted
-    /// traversal, each compiled for its own `Stats`, so the uncounted path of a
-    /// registered extension pays no virtual call per counter either.
+    /// object or the `AnyAccel` enum (raylab-accel) uses it to run its counted or its
+    /// uncounted traversal, each compiled once for its own `Stats`, so a `Stats` that
+    /// counts must return them; the uncounted path pays no virtual call per counter.
     #[inline(always)]
     fn counters(&mut self) -> Option<&mut Counters> {
         None
