@@ -178,7 +178,10 @@ macro_rules! dispatch {
             AnyAccel::ObvhsBvh2($a) => $body,
             #[cfg(feature = "embree")]
             AnyAccel::Embree($a) => $body,
-            AnyAccel::TwoLevel($a) => $body,
+            AnyAccel::TwoLevel(boxed) => {
+                let $a: &crate::two_level::TwoLevel = boxed;
+                $body
+            }
             AnyAccel::Dyn($d) => $dyn_body,
         }
     };
@@ -195,10 +198,10 @@ impl AnyAccel<'_> {
     fn closest_erased(&self, ray: &Ray, counters: Option<&mut Counters>) -> Option<Hit> {
         match counters {
             Some(c) => {
-                dispatch!(self, a => a.closest_hit(ray, c), d => d.dyn_closest_hit(ray, Some(c)))
+                dispatch!(self, a => closest_of(a, ray, c), d => d.dyn_closest_hit(ray, Some(c)))
             }
             None => {
-                dispatch!(self, a => a.closest_hit(ray, &mut NoStats), d => d.dyn_closest_hit(ray, None))
+                dispatch!(self, a => closest_of(a, ray, &mut NoStats), d => d.dyn_closest_hit(ray, None))
             }
         }
     }
@@ -212,10 +215,10 @@ impl AnyAccel<'_> {
     ) -> ControlFlow<()> {
         match counters {
             Some(c) => {
-                dispatch!(self, a => a.for_each_hit(ray, c, &mut *f), d => d.dyn_for_each_hit(ray, Some(c), f))
+                dispatch!(self, a => each_of(a, ray, c, f), d => d.dyn_for_each_hit(ray, Some(c), f))
             }
             None => {
-                dispatch!(self, a => a.for_each_hit(ray, &mut NoStats, &mut *f), d => d.dyn_for_each_hit(ray, None, f))
+                dispatch!(self, a => each_of(a, ray, &mut NoStats, f), d => d.dyn_for_each_hit(ray, None, f))
             }
         }
     }
@@ -223,12 +226,34 @@ impl AnyAccel<'_> {
     #[inline(never)]
     fn any_erased(&self, ray: &Ray, counters: Option<&mut Counters>) -> bool {
         match counters {
-            Some(c) => dispatch!(self, a => a.any_hit(ray, c), d => d.dyn_any_hit(ray, Some(c))),
+            Some(c) => dispatch!(self, a => any_of(a, ray, c), d => d.dyn_any_hit(ray, Some(c))),
             None => {
-                dispatch!(self, a => a.any_hit(ray, &mut NoStats), d => d.dyn_any_hit(ray, None))
+                dispatch!(self, a => any_of(a, ray, &mut NoStats), d => d.dyn_any_hit(ray, None))
             }
         }
     }
+}
+
+// One function per structure and `Stats`, instantiated only by the entry points above:
+// with every walk inlined into one of them, the k-d tree's traced 5% slower.
+#[inline(never)]
+fn closest_of<A: Accelerator, S: Stats>(a: &A, ray: &Ray, stats: &mut S) -> Option<Hit> {
+    a.closest_hit(ray, stats)
+}
+
+#[inline(never)]
+fn each_of<A: Accelerator, S: Stats>(
+    a: &A,
+    ray: &Ray,
+    stats: &mut S,
+    f: &mut dyn FnMut(Hit) -> ControlFlow<()>,
+) -> ControlFlow<()> {
+    a.for_each_hit(ray, stats, f)
+}
+
+#[inline(never)]
+fn any_of<A: Accelerator, S: Stats>(a: &A, ray: &Ray, stats: &mut S) -> bool {
+    a.any_hit(ray, stats)
 }
 
 /// Counts reach the structure when `stats` is [`Counters`] (its [`Stats::counters`]), as
