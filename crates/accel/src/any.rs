@@ -190,9 +190,8 @@ macro_rules! dispatch {
 /// The queries of every variant, compiled in this crate once, counted and uncounted,
 /// rather than in every crate that holds an `AnyAccel`: the generic methods below only
 /// pick one of these, so a caller's crate does not monomorphise every structure's walk
-/// (under every instruction set) for its own `Stats` and callback types again. That
-/// halved the test build of the crates that trace. The cost is one call per query,
-/// and a virtual call per hit of `for_each_hit`, which reports few.
+/// (under every instruction set) for its own `Stats` and callback types again. The cost is
+/// one call per query, and a virtual call per hit of `for_each_hit`, which reports few.
 impl AnyAccel<'_> {
     #[inline(never)]
     fn closest_erased(&self, ray: &Ray, counters: Option<&mut Counters>) -> Option<Hit> {
@@ -235,7 +234,7 @@ impl AnyAccel<'_> {
 }
 
 // One function per structure and `Stats`, instantiated only by the entry points above:
-// with every walk inlined into one of them, the k-d tree's traced 5% slower.
+// with every walk inlined into one of them, the k-d tree's walk was compiled worse.
 #[inline(never)]
 fn closest_of<A: Accelerator, S: Stats>(a: &A, ray: &Ray, stats: &mut S) -> Option<Hit> {
     a.closest_hit(ray, stats)
