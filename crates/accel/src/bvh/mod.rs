@@ -45,7 +45,7 @@ use raylab_geom::{Hit, Ray};
 use std::marker::PhantomData;
 use std::ops::ControlFlow;
 use std::time::Duration;
-use traverse::{ARRAY_STACK, ArrayStack, BinaryWalk, LARGE_ARRAY_STACK, VecStack};
+use traverse::BinaryWalk;
 use traverse_wide::WideWalk;
 use wide::{LaneNode, WideNode};
 
@@ -340,56 +340,13 @@ impl<B: Bound> BoundedTree for BoundedForm<B> {
     }
 }
 
-/// The sibling pairs of a binary form, whatever their bounds.
-trait BinaryPairs {
-    /// Runs `run` over the binary walk with the stack `depth` needs.
-    fn with_walk<R>(&self, prim_ids: &[u32], depth: u32, run: impl WalkUser<R>) -> R;
-}
-
-impl<P: traverse::SiblingPair> BinaryPairs for [P] {
-    #[inline(always)]
-    fn with_walk<R>(&self, prim_ids: &[u32], depth: u32, run: impl WalkUser<R>) -> R {
-        if depth as usize <= ARRAY_STACK {
-            run.run(&BinaryWalk::<ArrayStack, P> {
-                pairs: self,
-                prim_ids,
-                depth,
-                stack: PhantomData,
-            })
-        } else {
-            run.run(&BinaryWalk::<VecStack, P> {
-                pairs: self,
-                prim_ids,
-                depth,
-                stack: PhantomData,
-            })
-        }
-    }
-}
-
 impl<N: LaneNode<W>, const W: usize> WideForm<N, W> {
-    /// Runs `run` over this form's walk with the stack its depth needs.
     #[inline(always)]
-    fn with_walk<R>(&self, prim_ids: &[u32], run: impl WalkUser<R>) -> R {
-        let bound = (W - 1) * self.depth as usize;
-        if bound <= ARRAY_STACK {
-            run.run(&self.walk::<ArrayStack>(prim_ids))
-        } else if bound <= LARGE_ARRAY_STACK {
-            run.run(&self.walk::<ArrayStack<LARGE_ARRAY_STACK>>(prim_ids))
-        } else {
-            run.run(&self.walk::<VecStack>(prim_ids))
-        }
-    }
-
-    /// This form's walk with stack `St`.
-    #[inline(always)]
-    fn walk<'a, St>(&'a self, prim_ids: &'a [u32]) -> WideWalk<'a, St, N, W> {
+    fn walk<'a>(&'a self, prim_ids: &'a [u32]) -> WideWalk<'a, N, W> {
         WideWalk {
             nodes: &self.nodes,
             prim_ids,
             blocks: &self.blocks,
-            depth: self.depth,
-            stack: PhantomData,
         }
     }
 }
@@ -630,8 +587,8 @@ impl<'p> Bvh<'p> {
         ))
     }
 
-    /// Form and stack size picked once per query (the walks are monomorphised over
-    /// both), run under the tree's instruction set.
+    /// The form's walk picked once per query (the walks are monomorphised over the
+    /// forms), run under the tree's instruction set.
     #[inline(always)]
     fn with_walk<R, U: WalkUser<R>>(&self, user: U) -> R {
         self.simd.run(Query {
@@ -656,13 +613,19 @@ impl<U: WalkUser<R>, R> Job for Query<'_, '_, U, R> {
     fn run(self) -> R {
         let (run, prim_ids) = (self.user, self.bvh.prim_ids.as_slice());
         match &self.bvh.form {
-            Form::Binary { pairs, depth } => pairs.with_walk(prim_ids, *depth, run),
-            Form::Obb(f) => f.pairs.with_walk(prim_ids, f.depth, run),
-            Form::Dop14(f) => f.pairs.with_walk(prim_ids, f.depth, run),
-            Form::Wide4(f) => f.with_walk(prim_ids, run),
-            Form::Wide8(f) => f.with_walk(prim_ids, run),
-            Form::Quant4(f) => f.with_walk(prim_ids, run),
-            Form::Quant8(f) => f.with_walk(prim_ids, run),
+            Form::Binary { pairs, .. } => run.run(&BinaryWalk { pairs, prim_ids }),
+            Form::Obb(f) => run.run(&BinaryWalk {
+                pairs: &f.pairs,
+                prim_ids,
+            }),
+            Form::Dop14(f) => run.run(&BinaryWalk {
+                pairs: &f.pairs,
+                prim_ids,
+            }),
+            Form::Wide4(f) => run.run(&f.walk(prim_ids)),
+            Form::Wide8(f) => run.run(&f.walk(prim_ids)),
+            Form::Quant4(f) => run.run(&f.walk(prim_ids)),
+            Form::Quant8(f) => run.run(&f.walk(prim_ids)),
         }
     }
 }

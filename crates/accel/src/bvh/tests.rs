@@ -318,16 +318,41 @@ fn every_builder_matches_naive_on_a_soup_and_finds_hits() {
 }
 
 #[test]
-fn deep_trees_use_a_stack_sized_from_their_depth() {
+fn the_node_stack_spills_beyond_its_array_in_order() {
+    let mut stack = traverse::NodeStack::new();
+    let n = 3 * traverse::ARRAY_STACK as u32 + 5;
+    for i in 0..n {
+        stack.push((i, i as f32));
+    }
+    // Pops cross back from the spill into the array, and pushes after pops refill it.
+    for i in (n / 2..n).rev() {
+        assert_eq!(stack.pop(), Some((i, i as f32)));
+    }
+    for i in n / 2..n {
+        stack.push((i, i as f32));
+    }
+    for i in (0..n).rev() {
+        assert_eq!(stack.pop(), Some((i, i as f32)));
+    }
+    assert_eq!(stack.pop(), None);
+    for i in 0..n {
+        stack.push((i, i as f32));
+    }
+    // Culled entries are skipped, whether in the spill or the array.
+    assert_eq!(stack.pop_within(|| 10.5), Some(10));
+    assert_eq!(stack.pop_within(|| -1.0), None);
+}
+
+#[test]
+fn deep_trees_are_walked_past_the_stack_array() {
     // Two bins peel one octave per level, the midpoint two planes: deeper than the
-    // small array stack, so the traversal takes the larger array (the wide forms here)
-    // or the heap stack sized from the depth (the binary form).
+    // stack's array holds, for every width, so walks that push a pending node per level
+    // (the ray along the planes, which meets every one) spill to the heap.
     let cases = [
         (BvhBuilder::Binned, 2),
         (BvhBuilder::Midpoint, 16),
         (BvhBuilder::Sweep, 16),
     ];
-    let mut stacks = std::collections::BTreeSet::new();
     let planes = 250;
     let prims = geometric_planes(planes);
     let along = Ray::new(Vec3::new(0.0, 0.25, 0.25), Vec3::X);
@@ -349,11 +374,11 @@ fn deep_trees_use_a_stack_sized_from_their_depth() {
         );
         // A W-wide walk pushes up to W - 1 entries per level.
         let entries = bvh.depth() as usize * (width as usize - 1);
-        assert!(entries > ARRAY_STACK, "{builder:?}: depth {}", bvh.depth());
-        stacks.insert(match entries {
-            e if e <= LARGE_ARRAY_STACK && width > 2 => "large array",
-            _ => "heap",
-        });
+        assert!(
+            entries > traverse::ARRAY_STACK,
+            "{builder:?}: depth {}",
+            bvh.depth()
+        );
         check_structure(&bvh);
         assert_matches_naive(&format!("{planes} {builder:?}"), &bvh, &rays);
         let mut count = 0;
@@ -363,7 +388,6 @@ fn deep_trees_use_a_stack_sized_from_their_depth() {
         });
         assert_eq!(count, planes, "{builder:?}");
     }
-    assert_eq!(stacks.len(), 2, "{stacks:?}");
 }
 
 #[test]

@@ -19,10 +19,10 @@
 //! boxes or 14-DOPs (`bounded`) walk the same tree the same way, only each node's test
 //! being theirs; the box form's monomorphised walk is the one above.
 //!
-//! The stack never holds more entries than the tree's depth (at a node of depth `d` it
-//! holds at most the far siblings of the `d` nodes above, and pushes only at interior
-//! nodes, whose depth is below `max_depth`), so it is sized from the depth: a fixed array
-//! when that fits, a vector of exactly that size otherwise. No input overflows it.
+//! The binary walk's stack never holds more entries than the tree's depth (at a node of
+//! depth `d` it holds at most the far siblings of the `d` nodes above), a `W`-wide walk's
+//! no more than `W - 1` per level; [`NodeStack`] keeps the usual few in an array and
+//! spills the rest of a deep tree's to the heap.
 //!
 //! [`RayBoxTest`]: raylab_geom::aabb::RayBoxTest
 
@@ -50,83 +50,90 @@ pub(super) fn widen(lo: f32, hi: f32) -> (f32, f32) {
     (lo * (1.0 - SLAB_T_SLACK), hi * (1.0 + SLAB_T_SLACK))
 }
 
-/// Entries up to which the traversal stack lives in a fixed array on the thread's stack.
-/// Binned SAH trees over 10M triangles are about 30 deep; 64 leaves room for uneven ones.
+/// Entries the traversal stack keeps in a fixed array on the thread's stack. Binned SAH
+/// trees over 10M triangles are about 30 deep, and a query rarely has more than a few
+/// dozen nodes pending even in an 8-wide tree; beyond this the stack spills to the heap.
 pub(super) const ARRAY_STACK: usize = 64;
-
-/// The larger array for wide forms whose bound `(W - 1) · depth` exceeds
-/// [`ARRAY_STACK`] (an 8-wide tree more than 9 deep): zeroing 2 KiB per query costs less
-/// than allocating the heap stack, which, forced on the teapot's 8-wide tree, made its
-/// primary rays markedly slower (the commit that added this array says by how much).
-pub(super) const LARGE_ARRAY_STACK: usize = 256;
 
 /// A pending node and the entry distance its box test gave: the binary walk's node index,
 /// or the wide walk's packed `Entry`.
 pub(super) type Pending = (u32, f32);
 
-/// A traversal stack of pending nodes with room for `depth` entries.
-pub(super) trait NodeStack {
-    /// An empty stack with room for `depth` entries.
-    fn with_depth(depth: usize) -> Self;
-    fn push(&mut self, node: Pending);
+/// The traversal stack of pending nodes: the most recent up to [`ARRAY_STACK`] in an
+/// array, older ones of a deep tree's walk moved to a vector in whole arrays.
+///
+/// One type serves every form and depth, so each walk is compiled once rather than once
+/// per stack type (an array for shallow trees, a larger one, a vector for deep ones),
+/// which was a third of the workspace's compile time. The hot path is the array's: a push
+/// onto a full array first moves it to the vector, and a pop from an empty one refills
+/// it, so a query pays no more compares than a bounds-checked array and allocates only
+/// when it needs more than the array. No input overflows it.
+pub(super) struct NodeStack {
+    items: [Pending; ARRAY_STACK],
+    /// Entries held in the array.
+    len: usize,
+    /// Older entries, a whole array at a time.
+    spill: Vec<Pending>,
+}
+
+impl NodeStack {
+    #[inline(always)]
+    pub(super) fn new() -> Self {
+        Self {
+            items: [(0, 0.0); ARRAY_STACK],
+            len: 0,
+            spill: Vec::new(),
+        }
+    }
+
+    #[inline(always)]
+    pub(super) fn push(&mut self, node: Pending) {
+        if self.len == ARRAY_STACK {
+            self.spill_array();
+        }
+        self.items[self.len] = node;
+        self.len += 1;
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn spill_array(&mut self) {
+        self.spill.extend_from_slice(&self.items);
+        self.len = 0;
+    }
+
     /// Pops the most recent pending node.
-    fn pop(&mut self) -> Option<Pending>;
+    #[inline(always)]
+    pub(super) fn pop(&mut self) -> Option<Pending> {
+        if self.len == 0 {
+            if self.spill.is_empty() {
+                return None;
+            }
+            self.refill_array();
+        }
+        self.len -= 1;
+        Some(self.items[self.len])
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn refill_array(&mut self) {
+        let start = self.spill.len() - ARRAY_STACK;
+        self.items.copy_from_slice(&self.spill[start..]);
+        self.spill.truncate(start);
+        self.len = ARRAY_STACK;
+    }
 
     /// Pops pending nodes until one starts within the culling distance, and returns it;
     /// `None` when the stack runs out.
     #[inline(always)]
-    fn pop_within(&mut self, mut t_cull: impl FnMut() -> f32) -> Option<u32> {
+    pub(super) fn pop_within(&mut self, mut t_cull: impl FnMut() -> f32) -> Option<u32> {
         loop {
             let (node, entry) = self.pop()?;
             if entry <= t_cull() {
                 return Some(node);
             }
         }
-    }
-}
-
-/// The stack in an array of `N` entries, for trees whose bound is no more.
-pub(super) struct ArrayStack<const N: usize = ARRAY_STACK> {
-    items: [Pending; N],
-    len: usize,
-}
-
-impl<const N: usize> NodeStack for ArrayStack<N> {
-    #[inline(always)]
-    fn with_depth(depth: usize) -> Self {
-        debug_assert!(depth <= N);
-        Self {
-            items: [(0, 0.0); N],
-            len: 0,
-        }
-    }
-    #[inline(always)]
-    fn push(&mut self, node: Pending) {
-        self.items[self.len] = node;
-        self.len += 1;
-    }
-    #[inline(always)]
-    fn pop(&mut self) -> Option<Pending> {
-        self.len = self.len.checked_sub(1)?;
-        Some(self.items[self.len])
-    }
-}
-
-/// The stack for deeper trees: allocated once per query with exactly `depth` slots.
-pub(super) struct VecStack(Vec<Pending>);
-
-impl NodeStack for VecStack {
-    fn with_depth(depth: usize) -> Self {
-        Self(Vec::with_capacity(depth))
-    }
-    #[inline(always)]
-    fn push(&mut self, node: Pending) {
-        debug_assert!(self.0.len() < self.0.capacity(), "stack sized from depth");
-        self.0.push(node);
-    }
-    #[inline(always)]
-    fn pop(&mut self) -> Option<Pending> {
-        self.0.pop()
     }
 }
 
@@ -399,17 +406,14 @@ impl<B: Bound> SiblingPair for BoundedPair<B> {
     }
 }
 
-/// The binary form's walk with stack `St` over sibling pairs `P`.
-pub(super) struct BinaryWalk<'a, St, P = NodePair> {
+/// The binary form's walk over sibling pairs `P`.
+pub(super) struct BinaryWalk<'a, P = NodePair> {
     /// Sibling pairs, the root first.
     pub pairs: &'a [P],
     pub prim_ids: &'a [u32],
-    /// Depth of the deepest leaf.
-    pub depth: u32,
-    pub stack: std::marker::PhantomData<St>,
 }
 
-impl<St: NodeStack, P: SiblingPair> BvhWalk for BinaryWalk<'_, St, P> {
+impl<P: SiblingPair> BvhWalk for BinaryWalk<'_, P> {
     #[inline(always)]
     fn walk<S: Stats, V: Visitor<S>>(
         &self,
@@ -429,7 +433,7 @@ impl<St: NodeStack, P: SiblingPair> BvhWalk for BinaryWalk<'_, St, P> {
         if root.entry(&br, t_min, visitor.t_cull()).is_none() {
             return ControlFlow::Continue(());
         }
-        let mut stack = St::with_depth(bvh.depth as usize);
+        let mut stack = NodeStack::new();
         let mut index = 0;
         loop {
             let node = &pairs[index / 2].nodes()[index % 2];

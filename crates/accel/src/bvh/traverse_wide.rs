@@ -68,16 +68,13 @@ impl<const W: usize> Entry<W> {
     }
 }
 
-/// The walk of a `W`-wide form of nodes `N` (exact or quantized) with stack `St`.
-pub(super) struct WideWalk<'a, St, N, const W: usize> {
+/// The walk of a `W`-wide form of nodes `N` (exact or quantized).
+pub(super) struct WideWalk<'a, N, const W: usize> {
     /// Nodes, the root first.
     pub nodes: &'a [N],
     pub prim_ids: &'a [u32],
     /// The leaves' triangles in blocks.
     pub blocks: &'a Blocks,
-    /// Wide nodes on the longest root-to-leaf path.
-    pub depth: u32,
-    pub stack: std::marker::PhantomData<St>,
 }
 
 /// The ray as the lane-parallel slab test reads it: origin and reciprocal direction per
@@ -135,7 +132,7 @@ impl BoxRay {
     }
 }
 
-impl<St: NodeStack, N: LaneNode<W>, const W: usize> WideWalk<'_, St, N, W> {
+impl<N: LaneNode<W>, const W: usize> WideWalk<'_, N, W> {
     /// The walk, entering the children a node's ray meets nearest first when `SORTED`,
     /// in lane order otherwise.
     #[inline(always)]
@@ -150,7 +147,7 @@ impl<St: NodeStack, N: LaneNode<W>, const W: usize> WideWalk<'_, St, N, W> {
             return ControlFlow::Continue(());
         }
         let br = BoxRay::new(pr);
-        let mut stack = St::with_depth((W - 1) * self.depth as usize);
+        let mut stack = NodeStack::new();
         let mut next = Entry::<W>::ROOT;
         loop {
             match next.target() {
@@ -224,7 +221,7 @@ impl<St: NodeStack, N: LaneNode<W>, const W: usize> WideWalk<'_, St, N, W> {
     }
 }
 
-impl<St: NodeStack, N: LaneNode<W>, const W: usize> BvhWalk for WideWalk<'_, St, N, W> {
+impl<N: LaneNode<W>, const W: usize> BvhWalk for WideWalk<'_, N, W> {
     #[inline(always)]
     fn walk<S: Stats, V: Visitor<S>>(
         &self,
