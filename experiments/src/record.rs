@@ -70,11 +70,14 @@ pub struct Record {
     /// The trace interval is wider than ±5% of its median.
     #[serde(default)]
     pub unstable: Option<bool>,
-    /// The structure the paired ratio is taken against (`bvh` unless the spec says).
+    /// The structure the paired ratio is taken against (`bvh` unless the spec says); for
+    /// a `render-termination` row, the reference render's variant.
     #[serde(default)]
     pub rel_to: String,
     /// Median over the interleaved rounds of this row's time per ray divided by
-    /// `rel_to`'s in the same round: what survives a drifting machine.
+    /// `rel_to`'s in the same round: what survives a drifting machine. A
+    /// `render-termination` row divides its whole render's time by the reference
+    /// render's, since the renders trace different numbers of rays.
     #[serde(default)]
     pub rel_median: Option<f64>,
     /// Lower end of the 95% interval of `rel_median`.

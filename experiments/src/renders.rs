@@ -476,16 +476,27 @@ fn termination(
         .collect::<Option<_>>()
         .context("a termination setting was never rendered")?;
     let truth = &renders[0].image;
+    let reference = reference_variant();
     let mut rows = Vec::new();
     for (i, (r, t)) in renders.iter().zip(&passes).enumerate() {
         let variant = if i == 0 {
-            reference_variant()
+            reference.clone()
         } else {
             settings[i].variant()
         };
+        // The settings were timed round by round, so each render's time is paired
+        // with the reference's of the same round, as every experiment's ratios are: the
+        // share of the reference's cost that a setting takes.
+        let rel = timing::paired(std::slice::from_ref(t), 1.0, &passes[..1], 1.0);
         let rmse = rmse_linear(&r.image, truth);
-        rows.push(at.row(variant.clone(), r, t, "rmse_linear", Some(rmse)));
-        rows.push(at.row(variant.clone(), r, t, "psnr_db", psnr_db(&r.image, truth)));
+        for (metric, error) in [
+            ("rmse_linear", Some(rmse)),
+            ("psnr_db", psnr_db(&r.image, truth)),
+        ] {
+            let mut row = at.row(variant.clone(), r, t, metric, error);
+            row.set_rel(&reference, rel);
+            rows.push(row);
+        }
         if let Some(dir) = images
             && i > 0
         {
@@ -543,6 +554,8 @@ struct Line {
     rays: u64,
     /// Median wall time and its interval, in milliseconds.
     time: Option<(f64, f64, f64)>,
+    /// The paired ratio to the reference render's time, and its interval.
+    rel: Option<(f64, f64, f64)>,
     rmse: Option<f64>,
     /// `Some(None)`: an 8-bit image equal to the reference's, of infinite PSNR.
     psnr: Option<Option<f64>>,
@@ -623,6 +636,9 @@ pub fn termination_table(rows: &[Record], images: &str) -> String {
         {
             line.time = Some((m, lo, hi));
         }
+        if let (Some(m), Some(lo), Some(hi)) = (r.rel_median, r.rel_ci_lo, r.rel_ci_hi) {
+            line.rel = Some((m, lo, hi));
+        }
         match r.error_metric.as_str() {
             "rmse_linear" => line.rmse = r.error,
             "psnr_db" => line.psnr = Some(r.error),
@@ -641,7 +657,7 @@ pub fn termination_table(rows: &[Record], images: &str) -> String {
         let (front_rmse, front_psnr) = (pareto(&by_rmse), pareto(&by_psnr));
         let _ = writeln!(
             out,
-            "**{}** ({}, {threads} thread(s)):\n\n| depth | cut-off | rays | time ms (95% CI) | RMSE linear | PSNR dB | front: time–RMSE | front: time–PSNR | error image |\n|---:|---:|---:|---|---:|---:|:---:|:---:|---|",
+            "**{}** ({}, {threads} thread(s)):\n\n| depth | cut-off | rays | time ms (95% CI) | time ÷ reference (95% CI) | RMSE linear | PSNR dB | front: time–RMSE | front: time–PSNR | error image |\n|---:|---:|---:|---|---|---:|---:|:---:|:---:|---|",
             short_scene(scene),
             accel,
         );
@@ -651,9 +667,12 @@ pub fn termination_table(rows: &[Record], images: &str) -> String {
             } else {
                 l.depth.to_string()
             };
-            let time = l.time.map_or(String::new(), |(m, lo, hi)| {
-                format!("{} ({}–{})", num(m), num(lo), num(hi))
-            });
+            let interval = |t: Option<(f64, f64, f64)>| {
+                t.map_or(String::new(), |(m, lo, hi)| {
+                    format!("{} ({}–{})", num(m), num(lo), num(hi))
+                })
+            };
+            let (time, rel) = (interval(l.time), interval(l.rel));
             let psnr = match l.psnr {
                 Some(Some(p)) => format!("{p:.1}"),
                 Some(None) => "∞".into(),
@@ -668,7 +687,7 @@ pub fn termination_table(rows: &[Record], images: &str) -> String {
             };
             let _ = writeln!(
                 out,
-                "| {depth} | {} | {} | {time} | {} | {psnr} | {} | {} | {image} |",
+                "| {depth} | {} | {} | {time} | {rel} | {} | {psnr} | {} | {} | {image} |",
                 l.cutoff,
                 l.rays,
                 l.rmse.map_or(String::new(), num),
@@ -794,6 +813,9 @@ mod tests {
             trace_ms_median: Some(ms),
             trace_ms_ci_lo: Some(ms * 0.9),
             trace_ms_ci_hi: Some(ms * 1.1),
+            rel_median: Some(ms / 50.0),
+            rel_ci_lo: Some(ms / 50.0 * 0.5),
+            rel_ci_hi: Some(ms / 50.0 * 2.0),
             error_metric: metric.into(),
             error,
             ..Record::default()
@@ -828,8 +850,8 @@ mod tests {
                 let cells: Vec<&str> = l.split('|').map(str::trim).collect();
                 (
                     cells[1].to_owned(),
-                    cells[7].to_owned(),
                     cells[8].to_owned(),
+                    cells[9].to_owned(),
                 )
             })
             .collect();
@@ -860,7 +882,7 @@ mod tests {
             "{table}"
         );
         assert!(
-            table.contains("| 4 | 0.1 | 1000 | 4.00 (3.60–4.40) | 0.100 | 18.0 | yes |  | [png](render-termination/whitted/depth=4,cutoff=0.1.png) |"),
+            table.contains("| 4 | 0.1 | 1000 | 4.00 (3.60–4.40) | 0.0800 (0.0400–0.160) | 0.100 | 18.0 | yes |  | [png](render-termination/whitted/depth=4,cutoff=0.1.png) |"),
             "{table}"
         );
         assert!(table.contains("| 1.00e-5 | ∞ | yes | yes |"), "{table}");
@@ -918,7 +940,21 @@ mod tests {
         for r in &rows {
             assert!(r.trace_ms_median.is_some() && r.repeats >= Some(6), "{r:?}");
             assert_eq!((r.threads, r.ray_kind.as_str()), (2, "render"));
+            // Every render's time is paired with the reference's of the same round.
+            assert_eq!(r.rel_to, reference, "{r:?}");
+            let (lo, m, hi) = (
+                r.rel_ci_lo.unwrap(),
+                r.rel_median.unwrap(),
+                r.rel_ci_hi.unwrap(),
+            );
+            assert!(0.0 < lo && lo <= m && m <= hi, "{r:?}");
         }
+        // The reference against itself, pass by pass: exactly 1, whatever the machine did.
+        let own = find(&reference, "rmse_linear");
+        assert_eq!(
+            (own.rel_ci_lo, own.rel_median, own.rel_ci_hi),
+            (Some(1.0), Some(1.0), Some(1.0))
+        );
         // At no cut-off, deeper renders trace more rays and are no further from the
         // reference.
         let uncut: Vec<(u64, f64)> = DEPTHS
