@@ -64,7 +64,7 @@ pub(super) type Pending = (u32, f32);
 ///
 /// One type serves every form and depth, so each walk is compiled once rather than once
 /// per stack type (an array for shallow trees, a larger one, a vector for deep ones),
-/// which was a third of the workspace's compile time. The hot path is the array's: a push
+/// which multiplied raylab-accel's compile time. The hot path is the array's: a push
 /// onto a full array first moves it to the vector, and a pop from an empty one refills
 /// it, so a query pays no more compares than a bounds-checked array and allocates only
 /// when it needs more than the array. No input overflows it.
