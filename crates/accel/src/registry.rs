@@ -426,6 +426,12 @@ pub const BUILTIN: &[Entry] = &[
                 ci: c.float("ci"),
                 empty_bonus: c.float("empty_bonus"),
             };
+            if prims.len() >= kdtree::SAH_MAX_PRIMS {
+                return Err(format!(
+                    "kd-sah indexes fewer than 2^30 primitives; the scene has {}",
+                    prims.len()
+                ));
+            }
             Ok(AnyAccel::KdTree(KdTree::build(
                 prims,
                 KdSplit::Sah(costs),

@@ -64,6 +64,15 @@ impl Aabb {
         }
     }
 
+    /// The two halves of the box at or below and at or above the plane `axis = pos`.
+    #[inline]
+    pub fn split_at(&self, axis: usize, pos: f32) -> (Self, Self) {
+        let (mut below, mut above) = (*self, *self);
+        below.max[axis] = pos;
+        above.min[axis] = pos;
+        (below, above)
+    }
+
     /// True when the box holds no point.
     #[inline]
     pub fn is_empty(&self) -> bool {

@@ -3,7 +3,7 @@
 //! operation (CSG).
 
 use crate::aabb::RayBoxTest;
-use crate::clip::clip_triangle_bounds;
+use crate::clip::{clip_triangle_bounds, split_triangle_bounds};
 use crate::shape::Shape;
 use crate::stats::{Counters, NoStats, Stats};
 use crate::transform::{Transform, TransformError};
@@ -806,6 +806,20 @@ impl PrimitiveSet {
         match self.get(id) {
             PrimRef::Triangle(t) => clip_triangle_bounds(t, clip),
             _ => self.prim_bounds(id).intersection(*clip),
+        }
+    }
+
+    /// [`PrimitiveSet::clipped_bounds`] for the two halves of `cell` at or below and at
+    /// or above the plane `axis = pos`, computed together: a triangle is clipped to the
+    /// cell once and its polygon split at the plane.
+    pub fn split_clipped_bounds(&self, id: u32, cell: &Aabb, axis: usize, pos: f32) -> [Aabb; 2] {
+        match self.get(id) {
+            PrimRef::Triangle(t) => split_triangle_bounds(t, cell, axis, pos),
+            _ => {
+                let b = self.prim_bounds(id).intersection(*cell);
+                let (below, above) = cell.split_at(axis, pos);
+                [b.intersection(below), b.intersection(above)]
+            }
         }
     }
 

@@ -14,38 +14,84 @@
 //! once, each into a tree of its own appended in depth-first order, so the tree is the
 //! serial build's, bit for bit, on any number of threads.
 
-use super::node::{FlatTree, split_cell};
+use super::node::FlatTree;
 use super::{MAX_BAD_REFINES, PAR_SUBTREE, SahCosts};
 use crate::prims::PrimitiveSet;
 use raylab_geom::Aabb;
 use rayon::prelude::*;
-use std::cmp::Ordering;
 use std::sync::{Mutex, PoisonError};
 
 /// What an event marks. At equal positions ends sort before planars before starts, so a
 /// sweep sees a plane's closing primitives before its opening ones (W&H sec. 4.2).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+#[repr(u8)]
 enum Kind {
-    End,
-    Planar,
-    Start,
+    End = 0,
+    Planar = 1,
+    Start = 2,
 }
 
-/// One end of a primitive's clipped bounds on one axis.
-#[derive(Clone, Copy, Debug)]
-struct Event {
-    pos: f32,
-    prim: u32,
-    kind: Kind,
+/// How many primitives the SAH build can index: an event keeps the id in the 30 bits
+/// its kind leaves free.
+pub const SAH_MAX_PRIMS: usize = 1 << 30;
+
+/// One end of a primitive's clipped bounds on one axis, packed into one integer whose
+/// order is the lists' total order: position (by `f32::total_cmp`), then kind, then id
+/// for determinism. The build sorts, merges and sweeps millions of these, so they are
+/// 8 bytes compared in one instruction rather than a 12-byte struct compared key by key.
+#[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+struct Event(u64);
+
+impl Event {
+    #[inline]
+    fn new(pos: f32, prim: u32, kind: Kind) -> Self {
+        debug_assert!((prim as usize) < SAH_MAX_PRIMS);
+        Self(u64::from(ordered_bits(pos)) << 32 | (kind as u64) << 30 | u64::from(prim))
+    }
+
+    /// The position in [`ordered_bits`] form: equal and ordered exactly as the positions.
+    #[inline]
+    fn pos_key(self) -> u32 {
+        (self.0 >> 32) as u32
+    }
+
+    #[inline]
+    fn pos(self) -> f32 {
+        let k = self.pos_key();
+        f32::from_bits(if k >> 31 == 1 { k & !(1 << 31) } else { !k })
+    }
+
+    #[inline]
+    fn kind(self) -> Kind {
+        match (self.0 >> 30) & 3 {
+            0 => Kind::End,
+            1 => Kind::Planar,
+            _ => Kind::Start,
+        }
+    }
+
+    #[inline]
+    fn prim(self) -> u32 {
+        self.0 as u32 & (SAH_MAX_PRIMS as u32 - 1)
+    }
 }
 
-/// The total order of every event list: position, kind, then id for determinism.
+impl std::fmt::Debug for Event {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Event")
+            .field("pos", &self.pos())
+            .field("prim", &self.prim())
+            .field("kind", &self.kind())
+            .finish()
+    }
+}
+
+/// `x`'s bits mapped so that unsigned order is `f32::total_cmp`'s: negatives have every
+/// bit flipped, the rest only the sign.
 #[inline]
-fn order(a: &Event, b: &Event) -> Ordering {
-    a.pos
-        .total_cmp(&b.pos)
-        .then(a.kind.cmp(&b.kind))
-        .then(a.prim.cmp(&b.prim))
+fn ordered_bits(x: f32) -> u32 {
+    let b = x.to_bits();
+    if b >> 31 == 1 { !b } else { b | 1 << 31 }
 }
 
 /// The events of one node, one sorted list per axis.
@@ -75,6 +121,10 @@ pub(super) fn build(
     max_depth: u32,
     leaf: usize,
 ) -> FlatTree {
+    assert!(
+        prims.len() < SAH_MAX_PRIMS,
+        "the SAH k-d build indexes fewer than 2^30 primitives"
+    );
     let shared = Shared {
         prims,
         costs,
@@ -94,11 +144,11 @@ fn root_events(prims: &PrimitiveSet) -> Events {
     for id in 0..prims.len() as u32 {
         push_events(&mut events, id, &prims.prim_bounds(id));
     }
-    // No two events of a list are equal under `order` (one primitive's events on an axis
-    // differ in kind), so the parallel sorts give the one sorted list a serial sort would.
+    // No two events of a list are equal (one primitive's events on an axis differ in
+    // kind), so the parallel sorts give the one sorted list a serial sort would.
     events
         .par_iter_mut()
-        .for_each(|list| list.par_sort_unstable_by(order));
+        .for_each(|list| list.par_sort_unstable());
     events
 }
 
@@ -113,22 +163,10 @@ fn push_events(events: &mut Events, prim: u32, b: &Aabb) {
     for (axis, list) in events.iter_mut().enumerate() {
         let (lo, hi) = (plane_pos(b.min[axis]), plane_pos(b.max[axis]));
         if lo == hi {
-            list.push(Event {
-                pos: lo,
-                prim,
-                kind: Kind::Planar,
-            });
+            list.push(Event::new(lo, prim, Kind::Planar));
         } else {
-            list.push(Event {
-                pos: lo,
-                prim,
-                kind: Kind::Start,
-            });
-            list.push(Event {
-                pos: hi,
-                prim,
-                kind: Kind::End,
-            });
+            list.push(Event::new(lo, prim, Kind::Start));
+            list.push(Event::new(hi, prim, Kind::End));
         }
     }
 }
@@ -247,8 +285,8 @@ impl Builder<'_> {
 
     fn leaf(&mut self, events: &Events, depth: u32) {
         // Every primitive has exactly one start or planar event on each axis.
-        let ids = events[0].iter().filter(|e| e.kind != Kind::End);
-        self.out.push_leaf(ids.map(|e| e.prim), depth);
+        let ids = events[0].iter().filter(|e| e.kind() != Kind::End);
+        self.out.push_leaf(ids.map(|e| e.prim()), depth);
     }
 
     /// The SAH cost of a split with `nb`/`na` primitives in children whose areas are the
@@ -286,23 +324,28 @@ impl Builder<'_> {
             let (mut nb, mut na) = (0usize, n);
             let mut i = 0;
             while i < list.len() {
-                let p = list[i].pos;
-                let mut count = |kind| {
-                    let start = i;
-                    while i < list.len() && list[i].pos == p && list[i].kind == kind {
-                        i += 1;
-                    }
-                    i - start
-                };
-                let ends = count(Kind::End);
-                let planars = count(Kind::Planar);
-                let starts = count(Kind::Start);
+                let p = list[i].pos();
+                let at = list[i].pos_key();
+                // The events at one position, by kind; in sorted order they are adjacent.
+                let mut by_kind = [0usize; 3];
+                while let Some(e) = list.get(i)
+                    && e.pos_key() == at
+                {
+                    by_kind[e.kind() as usize] += 1;
+                    i += 1;
+                }
+                let [ends, planars, starts] = by_kind;
                 na -= ends + planars;
                 if lo < p && p < hi {
                     let pb = 2.0 * (face + (p - lo) * rim) * inv_area;
                     let pa = 2.0 * (face + (hi - p) * rim) * inv_area;
                     let below = self.cost(pb, pa, nb + planars, na);
-                    let above = self.cost(pb, pa, nb, na + planars);
+                    // Without planar primitives both sides are the same split.
+                    let above = if planars == 0 {
+                        below
+                    } else {
+                        self.cost(pb, pa, nb, na + planars)
+                    };
                     let (cost, planar_below) = if below <= above {
                         (below, true)
                     } else {
@@ -331,26 +374,29 @@ impl Builder<'_> {
     fn split(
         &mut self,
         cell: &Aabb,
-        mut events: Events,
+        events: Events,
         plane: &Plane,
     ) -> ((Aabb, Events, usize), (Aabb, Events, usize)) {
         let (k, p) = (plane.axis, plane.pos);
-        let (below_cell, above_cell) = split_cell(cell, k, p);
+        let (below_cell, above_cell) = cell.split_at(k, p);
         let Scratch { side, clipped } = &mut self.scratch;
         for e in &events[k] {
-            if e.kind != Kind::End {
-                side[e.prim as usize] = Side::Both;
+            if e.kind() != Kind::End {
+                side[e.prim() as usize] = Side::Both;
             }
         }
         // A primitive ending at the plane, or starting at it, touches only one child's
         // open cell; one lying in the plane goes where the sweep found it cheaper.
+        // Positions are compared in key form, which orders them as the floats.
+        let pk = ordered_bits(p);
         for e in &events[k] {
-            let s = &mut side[e.prim as usize];
-            match e.kind {
-                Kind::End if e.pos <= p => *s = Side::Below,
-                Kind::Start if e.pos >= p => *s = Side::Above,
+            let s = &mut side[e.prim() as usize];
+            let at = e.pos_key();
+            match e.kind() {
+                Kind::End if at <= pk => *s = Side::Below,
+                Kind::Start if at >= pk => *s = Side::Above,
                 Kind::Planar => {
-                    *s = if e.pos < p || (e.pos == p && plane.planar_below) {
+                    *s = if at < pk || (at == pk && plane.planar_below) {
                         Side::Below
                     } else {
                         Side::Above
@@ -366,21 +412,21 @@ impl Builder<'_> {
         let mut nb = 0;
         let mut na = 0;
         for e in &events[k] {
-            if e.kind == Kind::End {
+            if e.kind() == Kind::End {
                 continue;
             }
-            match side[e.prim as usize] {
+            let prim = e.prim();
+            match side[prim as usize] {
                 Side::Below => nb += 1,
                 Side::Above => na += 1,
                 Side::Both => {
-                    let b = self.shared.prims.clipped_bounds(e.prim, &below_cell);
+                    let [b, a] = self.shared.prims.split_clipped_bounds(prim, cell, k, p);
                     if !b.is_empty() {
-                        push_events(clipped_below, e.prim, &b);
+                        push_events(clipped_below, prim, &b);
                         nb += 1;
                     }
-                    let a = self.shared.prims.clipped_bounds(e.prim, &above_cell);
                     if !a.is_empty() {
-                        push_events(clipped_above, e.prim, &a);
+                        push_events(clipped_above, prim, &a);
                         na += 1;
                     }
                 }
@@ -389,51 +435,56 @@ impl Builder<'_> {
         let mut below: Events = Default::default();
         let mut above: Events = Default::default();
         for axis in 0..3 {
-            // The below child's list reuses the parent's allocation; the above child's is
-            // allocated once, for its at most two events per primitive, so the merge
-            // never grows it. One pass moves each event to its side in order, then the
-            // sorted new events are merged in.
-            let mut kept = std::mem::take(&mut events[axis]);
-            let mut moved = Vec::with_capacity(2 * na);
-            kept.retain(|e| match side[e.prim as usize] {
-                Side::Below => true,
-                Side::Above => {
-                    moved.push(*e);
-                    false
+            // One pass sends each event to its side in order and merges the sorted new
+            // events in as it goes. Each child's list is allocated once, for its at most
+            // two events per primitive, so it never grows.
+            clipped_below[axis].sort_unstable();
+            clipped_above[axis].sort_unstable();
+            let mut b = Merge::new(2 * nb, &clipped_below[axis]);
+            let mut a = Merge::new(2 * na, &clipped_above[axis]);
+            for &e in &events[axis] {
+                match side[e.prim() as usize] {
+                    Side::Below => b.push(e),
+                    Side::Above => a.push(e),
+                    Side::Both => {}
                 }
-                Side::Both => false,
-            });
-            clipped_below[axis].sort_unstable_by(order);
-            clipped_above[axis].sort_unstable_by(order);
-            merge_into(&mut kept, &clipped_below[axis]);
-            merge_into(&mut moved, &clipped_above[axis]);
-            below[axis] = kept;
-            above[axis] = moved;
+            }
+            below[axis] = b.finish();
+            above[axis] = a.finish();
         }
         ((below_cell, below, nb), (above_cell, above, na))
     }
 }
 
-/// Merges the sorted `new` events into the sorted `list`, in place from the back, so that
-/// no second list is allocated.
-fn merge_into(list: &mut Vec<Event>, new: &[Event]) {
-    let Some(&first) = new.first() else {
-        return;
-    };
-    let mut i = list.len();
-    let mut j = new.len();
-    list.resize(i + j, first);
-    for w in (0..list.len()).rev() {
-        if j == 0 {
-            break;
+/// A sorted list being written in order while a sorted run of new events is merged in.
+struct Merge<'a> {
+    out: Vec<Event>,
+    new: &'a [Event],
+}
+
+impl<'a> Merge<'a> {
+    fn new(capacity: usize, new: &'a [Event]) -> Self {
+        Self {
+            out: Vec::with_capacity(capacity),
+            new,
         }
-        if i > 0 && order(&list[i - 1], &new[j - 1]) == Ordering::Greater {
-            list[w] = list[i - 1];
-            i -= 1;
-        } else {
-            list[w] = new[j - 1];
-            j -= 1;
+    }
+
+    /// Appends `e`, after every new event that sorts before it.
+    #[inline]
+    fn push(&mut self, e: Event) {
+        while let Some((&n, rest)) = self.new.split_first()
+            && n < e
+        {
+            self.out.push(n);
+            self.new = rest;
         }
+        self.out.push(e);
+    }
+
+    fn finish(mut self) -> Vec<Event> {
+        self.out.extend_from_slice(self.new);
+        self.out
     }
 }
 
@@ -469,14 +520,72 @@ mod tests {
     }
 
     fn is_sorted(events: &Events) -> bool {
-        events
-            .iter()
-            .all(|l| l.windows(2).all(|w| order(&w[0], &w[1]) == Ordering::Less))
+        events.iter().all(|l| l.windows(2).all(|w| w[0] < w[1]))
+    }
+
+    /// The packed key orders events exactly as comparing position (`total_cmp`), kind and
+    /// id one after another would, and gives each of them back unchanged.
+    #[test]
+    fn packed_events_order_and_decode_as_their_fields() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(9);
+        let special = [
+            0.0,
+            -1.0,
+            1.0,
+            f32::MIN_POSITIVE,
+            -f32::MIN_POSITIVE,
+            1e-45,
+            -1e-45,
+            f32::MAX,
+            f32::MIN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+        ];
+        let kinds = [Kind::End, Kind::Planar, Kind::Start];
+        // Half the positions come from a small pool, so that ties on position (and on
+        // position and kind) are common and the later fields decide.
+        let fields: Vec<(f32, Kind, u32)> = (0..400)
+            .map(|_| {
+                let pos = if rng.random() {
+                    special[rng.random_range(0..special.len())]
+                } else {
+                    Some(f32::from_bits(rng.random::<u32>()))
+                        .filter(|x| !x.is_nan())
+                        .unwrap_or(0.5)
+                };
+                let prim =
+                    [0, 1, 2, rng.random_range(0..SAH_MAX_PRIMS as u32)][rng.random_range(0..4)];
+                (plane_pos(pos), kinds[rng.random_range(0..3)], prim)
+            })
+            .collect();
+        for &(pos, kind, prim) in &fields {
+            let e = Event::new(pos, prim, kind);
+            assert_eq!(
+                (e.pos().to_bits(), e.kind(), e.prim()),
+                (pos.to_bits(), kind, prim)
+            );
+        }
+        let top = Event::new(f32::INFINITY, SAH_MAX_PRIMS as u32 - 1, Kind::Start);
+        assert_eq!(
+            (top.prim(), top.kind()),
+            (SAH_MAX_PRIMS as u32 - 1, Kind::Start)
+        );
+        for &(pa, ka, ia) in &fields {
+            for &(pb, kb, ib) in &fields {
+                let by_fields = pa.total_cmp(&pb).then(ka.cmp(&kb)).then(ia.cmp(&ib));
+                let by_key = Event::new(pa, ia, ka).cmp(&Event::new(pb, ib, kb));
+                assert_eq!(
+                    by_key, by_fields,
+                    "{pa} {ka:?} {ia} against {pb} {kb:?} {ib}"
+                );
+            }
+        }
     }
 
     #[test]
     fn ends_sort_before_planars_before_starts() {
-        let ev = |pos, kind| Event { pos, prim: 0, kind };
+        let ev = |pos, kind| Event::new(pos, 0, kind);
         let mut v = [
             ev(1.0, Kind::Start),
             ev(1.0, Kind::End),
@@ -484,8 +593,8 @@ mod tests {
             ev(1.0, Kind::Planar),
             ev(plane_pos(-0.0), Kind::End),
         ];
-        v.sort_unstable_by(order);
-        let kinds: Vec<_> = v.iter().map(|e| (e.pos, e.kind)).collect();
+        v.sort_unstable();
+        let kinds: Vec<_> = v.iter().map(|e| (e.pos(), e.kind())).collect();
         assert_eq!(
             kinds,
             vec![
@@ -538,12 +647,12 @@ mod tests {
         // split candidate that its unclipped bounds never offered.
         let y_ends: Vec<f32> = below[1]
             .iter()
-            .filter(|e| e.prim == 0 && e.kind == Kind::End)
-            .map(|e| e.pos)
+            .filter(|e| e.prim() == 0 && e.kind() == Kind::End)
+            .map(|e| e.pos())
             .collect();
         assert_eq!(y_ends.len(), 1);
         assert!((y_ends[0] - 2.0).abs() < 1e-6, "{y_ends:?}");
-        let y_starts: Vec<f32> = above[1].iter().map(|e| e.pos).collect();
+        let y_starts: Vec<f32> = above[1].iter().map(|e| e.pos()).collect();
         assert!(y_starts.iter().all(|&y| y >= 1.9), "{y_starts:?}");
         // And the sweep in the below child offers that plane.
         let p = b.find_plane(&bc, &below, nb).unwrap();
@@ -574,20 +683,16 @@ mod tests {
         assert!(nb + na >= prims.len() && nb < prims.len() && na < prims.len());
         for (events, n) in [(&below, nb), (&above, na)] {
             for list in events {
-                let opening = list.iter().filter(|e| e.kind != Kind::End).count();
-                let closing = list.iter().filter(|e| e.kind != Kind::Start).count();
+                let opening = list.iter().filter(|e| e.kind() != Kind::End).count();
+                let closing = list.iter().filter(|e| e.kind() != Kind::Start).count();
                 assert_eq!((opening, closing), (n, n));
             }
         }
     }
 
     #[test]
-    fn merge_in_place_equals_sorting_the_union() {
-        let ev = |pos: f32, prim| Event {
-            pos,
-            prim,
-            kind: Kind::Start,
-        };
+    fn merging_while_writing_equals_sorting_the_union() {
+        let ev = |pos: f32, prim| Event::new(pos, prim, Kind::Start);
         for (a, b) in [
             (vec![], vec![ev(1.0, 0)]),
             (vec![ev(1.0, 0)], vec![]),
@@ -597,12 +702,14 @@ mod tests {
             ),
             (vec![ev(1.0, 1), ev(1.0, 3)], vec![ev(1.0, 2), ev(1.0, 4)]),
         ] {
-            let mut merged = a.clone();
-            merge_into(&mut merged, &b);
+            let mut merge = Merge::new(a.len() + b.len(), &b);
+            for &e in &a {
+                merge.push(e);
+            }
+            let merged = merge.finish();
             let mut union: Vec<Event> = a.iter().chain(&b).copied().collect();
-            union.sort_unstable_by(order);
-            let key = |v: &[Event]| v.iter().map(|e| (e.pos, e.prim)).collect::<Vec<_>>();
-            assert_eq!(key(&merged), key(&union));
+            union.sort_unstable();
+            assert_eq!(merged, union);
         }
     }
 

@@ -6,7 +6,7 @@
 //! [`PAR_SUBTREE`] primitives at once on the caller's rayon pool, each into a tree of its
 //! own appended in depth-first order: the tree is the serial one on any number of threads.
 
-use super::node::{FlatTree, split_cell};
+use super::node::FlatTree;
 use super::{MAX_BAD_REFINES, PAR_SUBTREE};
 use crate::prims::PrimitiveSet;
 use raylab_geom::Aabb;
@@ -78,7 +78,7 @@ impl Builder<'_> {
             // The cell is a few ulps wide: no plane lies strictly inside it.
             return leaf(out, &items, depth);
         }
-        let (below_cell, above_cell) = split_cell(&cell, axis, split);
+        let (below_cell, above_cell) = cell.split_at(axis, split);
         let mut below = Vec::new();
         let mut above = Vec::new();
         for item in items.iter() {

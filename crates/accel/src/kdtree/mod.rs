@@ -19,6 +19,7 @@ mod traverse;
 #[cfg(test)]
 mod tests;
 
+pub use build_sah::SAH_MAX_PRIMS;
 pub use node::KdNode;
 
 use crate::accelerator::{Accelerator, BuildInfo};
@@ -140,6 +141,9 @@ pub struct KdTree<'p> {
 impl<'p> KdTree<'p> {
     /// Builds the tree over `prims` with `rule`, stopping at `limits`, on the caller's
     /// rayon pool; the tree is the same on any number of threads.
+    ///
+    /// # Panics
+    /// With [`KdSplit::Sah`], when `prims` holds [`SAH_MAX_PRIMS`] or more primitives.
     pub fn build(prims: &'p PrimitiveSet, rule: KdSplit, limits: KdLimits) -> Self {
         let max_depth = limits
             .max_depth

@@ -187,7 +187,7 @@ impl FlatTree {
                     prims: node.prim_count() as usize,
                 });
             }
-            let (below, above) = split_cell(&cell, node.axis(), node.split());
+            let (below, above) = cell.split_at(node.axis(), node.split());
             stack.push((node.above_child(), above));
             stack.push((index + 1, below));
             Some(SahNode::Interior { area, boxes: 1 })
@@ -198,16 +198,6 @@ impl FlatTree {
     pub fn bytes(&self) -> u64 {
         (self.nodes.len() * size_of::<KdNode>() + self.ids.len() * size_of::<u32>()) as u64
     }
-}
-
-/// The below and above halves of `cell` cut at `split` on `axis`.
-#[inline]
-pub(super) fn split_cell(cell: &Aabb, axis: usize, split: f32) -> (Aabb, Aabb) {
-    let mut below = *cell;
-    let mut above = *cell;
-    below.max[axis] = split;
-    above.min[axis] = split;
-    (below, above)
 }
 
 #[cfg(test)]
