@@ -380,54 +380,51 @@ impl Builder<'_> {
         let (k, p) = (plane.axis, plane.pos);
         let (below_cell, above_cell) = cell.split_at(k, p);
         let Scratch { side, clipped } = &mut self.scratch;
-        for e in &events[k] {
-            if e.kind() != Kind::End {
-                side[e.prim() as usize] = Side::Both;
-            }
-        }
-        // A primitive ending at the plane, or starting at it, touches only one child's
-        // open cell; one lying in the plane goes where the sweep found it cheaper.
-        // Positions are compared in key form, which orders them as the floats.
-        let pk = ordered_bits(p);
-        for e in &events[k] {
-            let s = &mut side[e.prim() as usize];
-            let at = e.pos_key();
-            match e.kind() {
-                Kind::End if at <= pk => *s = Side::Below,
-                Kind::Start if at >= pk => *s = Side::Above,
-                Kind::Planar => {
-                    *s = if at < pk || (at == pk && plane.planar_below) {
-                        Side::Below
-                    } else {
-                        Side::Above
-                    }
-                }
-                _ => {}
-            }
-        }
         let [clipped_below, clipped_above] = clipped;
         for list in clipped_below.iter_mut().chain(clipped_above.iter_mut()) {
             list.clear();
         }
-        let mut nb = 0;
-        let mut na = 0;
+        // One pass over the plane axis' events classifies and counts every primitive. A
+        // primitive ending at the plane, or starting at it, touches only one child's open
+        // cell; one lying in the plane goes where the sweep found it cheaper; one that
+        // starts below and ends above is clipped to each child. A start comes before its
+        // primitive's end, so the end sees what the start decided. Positions are compared
+        // in key form, which orders them as the floats.
+        let pk = ordered_bits(p);
+        let (mut nb, mut na) = (0, 0);
         for e in &events[k] {
-            if e.kind() == Kind::End {
-                continue;
-            }
             let prim = e.prim();
-            match side[prim as usize] {
-                Side::Below => nb += 1,
-                Side::Above => na += 1,
-                Side::Both => {
-                    let [b, a] = self.shared.prims.split_clipped_bounds(prim, cell, k, p);
-                    if !b.is_empty() {
-                        push_events(clipped_below, prim, &b);
-                        nb += 1;
-                    }
-                    if !a.is_empty() {
-                        push_events(clipped_above, prim, &a);
-                        na += 1;
+            let s = &mut side[prim as usize];
+            let at = e.pos_key();
+            match e.kind() {
+                Kind::Start if at >= pk => {
+                    *s = Side::Above;
+                    na += 1;
+                }
+                Kind::Start => *s = Side::Both,
+                Kind::Planar if at < pk || (at == pk && plane.planar_below) => {
+                    *s = Side::Below;
+                    nb += 1;
+                }
+                Kind::Planar => {
+                    *s = Side::Above;
+                    na += 1;
+                }
+                Kind::End if at <= pk => {
+                    *s = Side::Below;
+                    nb += 1;
+                }
+                Kind::End => {
+                    if *s == Side::Both {
+                        let [b, a] = self.shared.prims.split_clipped_bounds(prim, cell, k, p);
+                        if !b.is_empty() {
+                            push_events(clipped_below, prim, &b);
+                            nb += 1;
+                        }
+                        if !a.is_empty() {
+                            push_events(clipped_above, prim, &a);
+                            na += 1;
+                        }
                     }
                 }
             }
@@ -443,11 +440,9 @@ impl Builder<'_> {
             let mut b = Merge::new(2 * nb, &clipped_below[axis]);
             let mut a = Merge::new(2 * na, &clipped_above[axis]);
             for &e in &events[axis] {
-                match side[e.prim() as usize] {
-                    Side::Below => b.push(e),
-                    Side::Above => a.push(e),
-                    Side::Both => {}
-                }
+                let s = side[e.prim() as usize];
+                b.offer(e, s == Side::Below);
+                a.offer(e, s == Side::Above);
             }
             below[axis] = b.finish();
             above[axis] = a.finish();
@@ -457,32 +452,44 @@ impl Builder<'_> {
 }
 
 /// A sorted list being written in order while a sorted run of new events is merged in.
+///
+/// Which child an event goes to follows no pattern a branch predictor could learn, so
+/// every event is written to both children's lists and only the one it belongs to moves
+/// on: the lists are allocated zeroed, one slot beyond what they can hold, for that
+/// write.
 struct Merge<'a> {
     out: Vec<Event>,
+    len: usize,
     new: &'a [Event],
 }
 
 impl<'a> Merge<'a> {
+    /// A list for at most `capacity` events, `new` among them.
     fn new(capacity: usize, new: &'a [Event]) -> Self {
         Self {
-            out: Vec::with_capacity(capacity),
+            out: vec![Event(0); capacity + 1],
+            len: 0,
             new,
         }
     }
 
-    /// Appends `e`, after every new event that sorts before it.
+    /// Appends `e` if `keep`, after every new event that sorts before it: the events
+    /// offered later are never below `e`.
     #[inline]
-    fn push(&mut self, e: Event) {
+    fn offer(&mut self, e: Event, keep: bool) {
         while let Some((&n, rest)) = self.new.split_first()
             && n < e
         {
-            self.out.push(n);
+            self.out[self.len] = n;
+            self.len += 1;
             self.new = rest;
         }
-        self.out.push(e);
+        self.out[self.len] = e;
+        self.len += usize::from(keep);
     }
 
     fn finish(mut self) -> Vec<Event> {
+        self.out.truncate(self.len);
         self.out.extend_from_slice(self.new);
         self.out
     }
@@ -704,7 +711,7 @@ mod tests {
         ] {
             let mut merge = Merge::new(a.len() + b.len(), &b);
             for &e in &a {
-                merge.push(e);
+                merge.offer(e, true);
             }
             let merged = merge.finish();
             let mut union: Vec<Event> = a.iter().chain(&b).copied().collect();
