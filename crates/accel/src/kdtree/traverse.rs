@@ -1,5 +1,7 @@
-//! Front-to-back traversal of the flat tree (pbrt-v3 `KdTreeAccel::Intersect`), with the
-//! care that makes its answers exactly the naive structure's.
+//! Front-to-back traversal of the flat tree (pbrt-v3 `KdTreeAccel::Intersect`, but with
+//! the near child chosen by the sign of the ray's direction rather than by the side of
+//! the plane its origin lies on), with the care that makes its answers exactly the naive
+//! structure's.
 //!
 //! Exactness rests on three rules:
 //! - Every kernel hit of the original ray is kept, whichever leaf it was found in. The
@@ -46,33 +48,35 @@ struct Pending {
 /// The far children waiting, front to back. No entry's `t_enter` is above the one below
 /// it, so when the top one starts beyond the best hit, every one does.
 struct Stack {
-    // One pending entry per level at most, and the build never goes deeper than the limit.
-    entries: [Pending; MAX_DEPTH_LIMIT as usize],
+    // Slot 0 is a sentinel entering at +∞, so that a push finds an entry below it without
+    // a test. Above it, one pending entry per level at most, and the build never goes
+    // deeper than the limit.
+    entries: [Pending; MAX_DEPTH_LIMIT as usize + 1],
     len: usize,
 }
 
 impl Stack {
     fn new() -> Self {
-        Self {
-            entries: [Pending::default(); MAX_DEPTH_LIMIT as usize],
-            len: 0,
-        }
+        let mut entries = [Pending::default(); MAX_DEPTH_LIMIT as usize + 1];
+        entries[0].t_enter = f32::INFINITY;
+        Self { entries, len: 1 }
     }
 
     /// Pushes `p` with its `t_enter` lowered to the top entry's when it lies beyond it
     /// (the module doc says when it can).
     #[inline(always)]
     fn push(&mut self, mut p: Pending) {
-        if let Some(below) = self.len.checked_sub(1) {
-            p.t_enter = p.t_enter.min(self.entries[below].t_enter);
-        }
+        p.t_enter = p.t_enter.min(self.entries[self.len - 1].t_enter);
         self.entries[self.len] = p;
         self.len += 1;
     }
 
     #[inline(always)]
     fn pop(&mut self) -> Option<Pending> {
-        self.len = self.len.checked_sub(1)?;
+        if self.len == 1 {
+            return None;
+        }
+        self.len -= 1;
         Some(self.entries[self.len])
     }
 }
@@ -118,6 +122,11 @@ fn walk<S: Stats>(
         return ControlFlow::Continue(());
     };
     let inv_dir = pr.boxes.inv_dir();
+    // The child a ray enters first is the one on the side its direction comes from: the
+    // below child when the component is positive. That is fixed per ray and axis, where
+    // pbrt-v3's test of the origin against the plane is as random as the rays.
+    let neg = pr.boxes.neg();
+    let neg_bits = u32::from(neg[0]) | u32::from(neg[1]) << 1 | u32::from(neg[2]) << 2;
     debug_assert!(tree.info.max_depth <= MAX_DEPTH_LIMIT);
     let mut stack = Stack::new();
     let mut index = 0u32;
@@ -129,23 +138,19 @@ fn walk<S: Stats>(
             // so that box tests per ray mean one unit of traversal work everywhere.
             stats.box_tested();
             let axis = node.axis();
-            let split = node.split();
-            let (o, d) = (ray.origin[axis], ray.dir[axis]);
-            let t_plane = (split - o) * inv_dir[axis];
-            // pbrt-v3: the below child is near when the origin is below the plane, or on
-            // it and moving down or along it.
-            let below_first = o < split || (o == split && d <= 0.0);
-            let (near, far) = if below_first {
-                (index + 1, node.above_child())
-            } else {
-                (node.above_child(), index + 1)
-            };
+            let t_plane = (node.split() - ray.origin[axis]) * inv_dir[axis];
+            // Integer masks rather than a lookup: the choice lies on the chain from one
+            // node's fetch to the next.
+            let (below, above) = (index + 1, node.above_child());
+            let swap = ((neg_bits >> axis) & 1).wrapping_neg() & (below ^ above);
+            let (near, far) = (below ^ swap, above ^ swap);
             let near_exit = t_plane * (1.0 + PLANE_MARGIN);
             let far_enter = t_plane * (1.0 - PLANE_MARGIN);
-            // The sign of `t_plane` is exact (`split − o` is 0 only when they are equal),
-            // so `<= 0` means the plane is behind or at the origin: near side only. NaN
-            // (a ray in the plane) fails every test and visits both children.
-            if t_plane <= 0.0 || far_enter > t_exit {
+            // Near only when the plane lies beyond the interval, far only when before it
+            // (a plane behind the origin too: the origin is then on the far side). NaN
+            // (a ray in the plane) fails both tests and visits both children, as does an
+            // origin on the plane at the interval's start, which only visits more.
+            if far_enter > t_exit {
                 index = near;
             } else if near_exit < t_enter {
                 index = far;
@@ -239,8 +244,8 @@ mod tests {
         let mut stack = Stack::new();
         let mut pushed = Vec::new();
         for node in 0..10_000 {
-            if stack.len == MAX_DEPTH_LIMIT as usize
-                || (stack.len > 0 && rng.random::<f32>() < 0.45)
+            if pushed.len() == MAX_DEPTH_LIMIT as usize
+                || (!pushed.is_empty() && rng.random::<f32>() < 0.45)
             {
                 let want = pushed.pop();
                 assert_eq!(stack.pop(), want);
