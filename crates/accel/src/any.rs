@@ -127,8 +127,8 @@ impl<A: Accelerator + Debug> DynAccel for A {
 
     fn dyn_closest_hit(&self, ray: &Ray, counters: Option<&mut Counters>) -> Option<Hit> {
         match counters {
-            Some(c) => self.closest_hit(ray, c),
-            None => self.closest_hit(ray, &mut NoStats),
+            Some(c) => closest_of(self, ray, c),
+            None => closest_of(self, ray, &mut NoStats),
         }
     }
 
@@ -139,15 +139,15 @@ impl<A: Accelerator + Debug> DynAccel for A {
         f: &mut dyn FnMut(Hit) -> ControlFlow<()>,
     ) -> ControlFlow<()> {
         match counters {
-            Some(c) => self.for_each_hit(ray, c, f),
-            None => self.for_each_hit(ray, &mut NoStats, f),
+            Some(c) => each_of(self, ray, c, f),
+            None => each_of(self, ray, &mut NoStats, f),
         }
     }
 
     fn dyn_any_hit(&self, ray: &Ray, counters: Option<&mut Counters>) -> bool {
         match counters {
-            Some(c) => self.any_hit(ray, c),
-            None => self.any_hit(ray, &mut NoStats),
+            Some(c) => any_of(self, ray, c),
+            None => any_of(self, ray, &mut NoStats),
         }
     }
 
@@ -195,14 +195,7 @@ macro_rules! dispatch {
 impl AnyAccel<'_> {
     #[inline(never)]
     fn closest_erased(&self, ray: &Ray, counters: Option<&mut Counters>) -> Option<Hit> {
-        match counters {
-            Some(c) => {
-                dispatch!(self, a => closest_of(a, ray, c), d => d.dyn_closest_hit(ray, Some(c)))
-            }
-            None => {
-                dispatch!(self, a => closest_of(a, ray, &mut NoStats), d => d.dyn_closest_hit(ray, None))
-            }
-        }
+        dispatch!(self, a => a.dyn_closest_hit(ray, counters), d => d.dyn_closest_hit(ray, counters))
     }
 
     #[inline(never)]
@@ -212,29 +205,18 @@ impl AnyAccel<'_> {
         counters: Option<&mut Counters>,
         f: &mut dyn FnMut(Hit) -> ControlFlow<()>,
     ) -> ControlFlow<()> {
-        match counters {
-            Some(c) => {
-                dispatch!(self, a => each_of(a, ray, c, f), d => d.dyn_for_each_hit(ray, Some(c), f))
-            }
-            None => {
-                dispatch!(self, a => each_of(a, ray, &mut NoStats, f), d => d.dyn_for_each_hit(ray, None, f))
-            }
-        }
+        dispatch!(self, a => a.dyn_for_each_hit(ray, counters, f), d => d.dyn_for_each_hit(ray, counters, f))
     }
 
     #[inline(never)]
     fn any_erased(&self, ray: &Ray, counters: Option<&mut Counters>) -> bool {
-        match counters {
-            Some(c) => dispatch!(self, a => any_of(a, ray, c), d => d.dyn_any_hit(ray, Some(c))),
-            None => {
-                dispatch!(self, a => any_of(a, ray, &mut NoStats), d => d.dyn_any_hit(ray, None))
-            }
-        }
+        dispatch!(self, a => a.dyn_any_hit(ray, counters), d => d.dyn_any_hit(ray, counters))
     }
 }
 
-// One function per structure and `Stats`, instantiated only by the entry points above:
-// with every walk inlined into one of them, the k-d tree's walk was compiled worse.
+// One function per structure and `Stats`, instantiated only by the blanket `DynAccel`
+// methods, which the entry points above call statically for the built-in variants: with
+// every walk inlined into one of them, the k-d tree's walk was compiled worse.
 #[inline(never)]
 fn closest_of<A: Accelerator, S: Stats>(a: &A, ray: &Ray, stats: &mut S) -> Option<Hit> {
     a.closest_hit(ray, stats)

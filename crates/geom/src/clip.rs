@@ -267,6 +267,31 @@ mod tests {
         [coord(), coord(), coord()].prop_map(Vec3::from_array)
     }
 
+    /// `got`, the computed bounds of `tri ∩ clip`, lies inside both boxes and holds every
+    /// point of the triangle in `clip` (sampled in f64, so that the points are on it).
+    fn conservative_and_inside(
+        tri: &Triangle,
+        clip: &Aabb,
+        got: &Aabb,
+    ) -> Result<(), TestCaseError> {
+        if !got.is_empty() {
+            let outer = clip.intersection(tri.bounds());
+            prop_assert!(got.min.cmpge(outer.min).all() && got.max.cmple(outer.max).all());
+        }
+        let [a, b, c] = tri.v.map(|v| v.as_dvec3());
+        let inside =
+            |b: &Aabb, x: DVec3| x.cmpge(b.min.as_dvec3()).all() && x.cmple(b.max.as_dvec3()).all();
+        for i in 0..=16 {
+            for j in 0..=(16 - i) {
+                let x = a + (b - a) * (i as f64 / 16.0) + (c - a) * (j as f64 / 16.0);
+                if inside(clip, x) {
+                    prop_assert!(inside(got, x), "{x} outside {got:?}");
+                }
+            }
+        }
+        Ok(())
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig {
             cases: 4096,
@@ -285,24 +310,7 @@ mod tests {
         ) {
             let tri = Triangle::new(a, b, c);
             let clip = Aabb::new(p.min(q), p.max(q));
-            let got = clip_triangle_bounds(&tri, &clip);
-            if !got.is_empty() {
-                let outer = clip.intersection(tri.bounds());
-                prop_assert!(got.min.cmpge(outer.min).all() && got.max.cmple(outer.max).all());
-            }
-            // Points of the exact triangle, in f64 so that they are on it.
-            let [a, b, c] = tri.v.map(|v| v.as_dvec3());
-            let inside = |b: &Aabb, x: DVec3| {
-                x.cmpge(b.min.as_dvec3()).all() && x.cmple(b.max.as_dvec3()).all()
-            };
-            for i in 0..=16 {
-                for j in 0..=(16 - i) {
-                    let x = a + (b - a) * (i as f64 / 16.0) + (c - a) * (j as f64 / 16.0);
-                    if inside(&clip, x) {
-                        prop_assert!(inside(&got, x), "{x} outside {got:?}");
-                    }
-                }
-            }
+            conservative_and_inside(&tri, &clip, &clip_triangle_bounds(&tri, &clip))?;
         }
 
         /// Splitting the clipped polygon at a plane gives each half of the box what a
@@ -327,27 +335,14 @@ mod tests {
             for (got, half) in halves.into_iter().zip([below, above]) {
                 let want = clip_triangle_bounds(&tri, &half);
                 prop_assert_eq!(got.is_empty(), want.is_empty(), "{:?} {:?}", got, want);
+                conservative_and_inside(&tri, &half, &got)?;
                 if got.is_empty() {
                     continue;
                 }
-                let outer = half.intersection(tri.bounds());
-                prop_assert!(got.min.cmpge(outer.min).all() && got.max.cmple(outer.max).all());
                 let ulps = |x: f32, y: f32| (x.to_bits() as i64 - y.to_bits() as i64).abs();
                 for i in 0..3 {
                     for (x, y) in [(got.min[i], want.min[i]), (got.max[i], want.max[i])] {
                         prop_assert!(x == y || ulps(x, y) <= 4, "{:?} against {:?}", got, want);
-                    }
-                }
-                let [a, b, c] = tri.v.map(|v| v.as_dvec3());
-                let inside = |b: &Aabb, x: DVec3| {
-                    x.cmpge(b.min.as_dvec3()).all() && x.cmple(b.max.as_dvec3()).all()
-                };
-                for i in 0..=16 {
-                    for j in 0..=(16 - i) {
-                        let x = a + (b - a) * (i as f64 / 16.0) + (c - a) * (j as f64 / 16.0);
-                        if inside(&half, x) {
-                            prop_assert!(inside(&got, x), "{x} outside {got:?}");
-                        }
                     }
                 }
             }
