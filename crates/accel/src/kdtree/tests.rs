@@ -661,3 +661,52 @@ fn parallel_builds_are_the_same_tree_on_any_number_of_threads() {
         }
     }
 }
+
+/// A ray that starts on a split plane, inside the tree, walks only the side it moves
+/// into, as one started an ulp into that side does: the plane is "at the origin", not
+/// crossed ahead, so the child behind it is never pushed.
+#[test]
+fn a_ray_from_a_split_plane_walks_only_the_side_it_moves_into() {
+    let prims = PrimitiveSet::new(soup(4000, 0.05, 33), vec![]).unwrap();
+    let tree = KdTree::build(&prims, KdSplit::Sah(SahCosts::DEFAULT), KdLimits::DEFAULT);
+    let root = tree.nodes()[0];
+    assert!(!root.is_leaf());
+    let (axis, split) = (root.axis(), root.split());
+    let mut rng = Pcg64Mcg::seed_from_u64(8);
+    let bounds = prims.bounds();
+    let mut compared = 0;
+    for _ in 0..200 {
+        let mut o = bounds.min + unit_point(&mut rng) * bounds.extent();
+        o[axis] = split;
+        let d = dir(&mut rng);
+        if d[axis] == 0.0 {
+            continue;
+        }
+        let mut nudged = o;
+        nudged[axis] = if d[axis] > 0.0 {
+            split.next_up()
+        } else {
+            split.next_down()
+        };
+        let count = |origin| {
+            let mut c = Counters::default();
+            let hit = tree.closest_hit(&Ray::new(origin, d), &mut c);
+            (hit.map(|h| h.prim), c.nodes_visited)
+        };
+        let (on, off) = (count(o), count(nudged));
+        assert!(on.1 <= off.1, "from {o} along {d}: {on:?} against {off:?}");
+        compared += 1;
+    }
+    assert!(compared > 150);
+    assert_matches_naive(
+        "rays from the root plane",
+        &tree,
+        &(0..200)
+            .map(|_| {
+                let mut o = bounds.min + unit_point(&mut rng) * bounds.extent();
+                o[axis] = split;
+                Ray::new(o, dir(&mut rng))
+            })
+            .collect::<Vec<_>>(),
+    );
+}

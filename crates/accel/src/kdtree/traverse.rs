@@ -146,13 +146,13 @@ fn walk<S: Stats>(
             let (near, far) = (below ^ swap, above ^ swap);
             let near_exit = t_plane * (1.0 + PLANE_MARGIN);
             let far_enter = t_plane * (1.0 - PLANE_MARGIN);
-            // Near only when the plane lies beyond the interval, far only when before it
-            // (a plane behind the origin too: the origin is then on the far side). NaN
-            // (a ray in the plane) fails both tests and visits both children, as does an
-            // origin on the plane at the interval's start, which only visits more.
+            // Near only when the plane lies beyond the interval; far only when it lies
+            // before it, or behind or at the origin (the origin is then on the far side,
+            // or on the plane and moving into the far child, as pbrt-v3 decides it). NaN
+            // (a ray in the plane) fails every test and visits both children.
             if far_enter > t_exit {
                 index = near;
-            } else if near_exit < t_enter {
+            } else if t_plane <= 0.0 || near_exit < t_enter {
                 index = far;
             } else {
                 // `max` ignores the NaN of a ray in the plane: the far child's interval
