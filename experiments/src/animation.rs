@@ -177,7 +177,6 @@ pub fn measure(scene: &Scene, exp: &Experiment, threads: usize, seed: u64) -> Re
                 f as f32 / (frames - 1) as f32
             };
             let prims = frame(&scene.prims, &motions, s).context("placing a frame")?;
-            let flat_set = prims.flatten()?.prims;
             let rebuilt =
                 pool.install(|| timed(|| first.rebuild_top(&prims).map_err(anyhow::Error::msg)))?;
             let refitted = if refits {
@@ -187,7 +186,8 @@ pub fn measure(scene: &Scene, exp: &Experiment, threads: usize, seed: u64) -> Re
                 None
             };
             // The flattening is timed with the build: it is what this update does.
-            let (_, mut flat_ms) = timed(|| Ok(prims.flatten()?))?;
+            let (flat_scene, mut flat_ms) = timed(|| Ok(prims.flatten()?))?;
+            let flat_set = flat_scene.prims;
             let (flat, build_ms) =
                 pool.install(|| timed(|| Ok(AnyAccel::build(&bottom, &flat_set)?)))?;
             for (a, b) in flat_ms.iter_mut().zip(&build_ms) {

@@ -426,11 +426,8 @@ pub const BUILTIN: &[Entry] = &[
                 ci: c.float("ci"),
                 empty_bonus: c.float("empty_bonus"),
             };
-            if prims.len() >= kdtree::SAH_MAX_PRIMS {
-                return Err(format!(
-                    "kd-sah indexes fewer than 2^30 primitives; the scene has {}",
-                    prims.len()
-                ));
+            if let Some(refusal) = kd_sah_refusal(prims.len()) {
+                return Err(refusal);
             }
             Ok(AnyAccel::KdTree(KdTree::build(
                 prims,
@@ -619,6 +616,13 @@ pub const BUILTIN: &[Entry] = &[
         },
     },
 ];
+
+/// Why `kd-sah` refuses a scene of `len` primitives, if it does: its build packs an id
+/// into 30 bits of each event, and [`KdTree::build`] would panic.
+fn kd_sah_refusal(len: usize) -> Option<String> {
+    (len >= kdtree::SAH_MAX_PRIMS)
+        .then(|| format!("kd-sah indexes fewer than 2^30 primitives; the scene has {len}"))
+}
 
 fn kd_limits(c: &AccelConfig) -> KdLimits {
     KdLimits {
@@ -853,5 +857,17 @@ mod tests {
         assert_eq!(r.all().len(), AccelConfig::all().len() + 1);
         assert_eq!(r.parse("naive-again").unwrap().name(), "naive-again");
         assert!(AccelConfig::parse("naive-again").is_err());
+    }
+
+    /// A scene too large to build is refused with an error, at exactly the size where
+    /// the events' 30-bit ids would overflow; one primitive fewer is built.
+    #[test]
+    fn kd_sah_refuses_a_scene_its_events_cannot_index() {
+        assert_eq!(kd_sah_refusal(kdtree::SAH_MAX_PRIMS - 1), None);
+        assert_eq!(
+            kd_sah_refusal(kdtree::SAH_MAX_PRIMS).as_deref(),
+            Some("kd-sah indexes fewer than 2^30 primitives; the scene has 1073741824")
+        );
+        assert!(kd_sah_refusal(0).is_none());
     }
 }
