@@ -303,8 +303,8 @@ impl Builder<'_> {
     }
 
     /// One sweep per axis over the sorted events (W&H Algorithm 4): at each candidate
-    /// plane strictly inside the cell, the counts below, above and in the plane are known
-    /// from the events already passed.
+    /// plane (strictly inside the cell, or in a face with primitives lying in it), the
+    /// counts below, above and in the plane are known from the events already passed.
     fn find_plane(&self, cell: &Aabb, events: &Events, n: usize) -> Option<Plane> {
         let area = cell.surface_area();
         if !(area > 0.0 && area.is_finite()) {
@@ -336,17 +336,30 @@ impl Builder<'_> {
                 }
                 let [ends, planars, starts] = by_kind;
                 na -= ends + planars;
-                if lo < p && p < hi {
+                let inside = lo < p && p < hi;
+                // A plane in one of the cell's faces is a candidate only to move the
+                // primitives lying in it into a flat child of their own: without it, a
+                // floor in the cell's bottom face could never be cut off from the empty
+                // space above it, and every ray over the floor would test it. Such a
+                // plane with nothing in it, or with its primitives sent to the side that
+                // is the whole cell, would make a child that is the cell itself.
+                if inside || (planars > 0 && (p == lo || p == hi)) {
                     let pb = 2.0 * (face + (p - lo) * rim) * inv_area;
                     let pa = 2.0 * (face + (hi - p) * rim) * inv_area;
                     let below = self.cost(pb, pa, nb + planars, na);
-                    // Without planar primitives both sides are the same split.
                     let above = if planars == 0 {
+                        // Without planar primitives both sides are the same split.
                         below
                     } else {
                         self.cost(pb, pa, nb, na + planars)
                     };
-                    let (cost, planar_below) = if below <= above {
+                    let (cost, planar_below) = if inside {
+                        if below <= above {
+                            (below, true)
+                        } else {
+                            (above, false)
+                        }
+                    } else if p == lo {
                         (below, true)
                     } else {
                         (above, false)

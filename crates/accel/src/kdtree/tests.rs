@@ -174,6 +174,60 @@ fn a_scene_flat_in_one_axis() {
     assert!(infos.iter().all(|i| i.nodes > 0));
 }
 
+/// A floor of 2·32² triangles in y = 0, the root cell's bottom face, under one upright
+/// triangle that makes the cell 4 tall: the SAH cuts the floor off into flat cells, so a
+/// ray flying level over it tests none of its triangles. A plane in the face is the only
+/// one that separates the floor from the empty space above it; without it, every cell
+/// holding floor reaches the top of the scene and such a ray tests about a hundred.
+#[test]
+fn a_floor_in_the_cells_face_is_cut_off_from_the_space_above() {
+    let k = 32;
+    let at = |i: u32, j: u32| Vec3::new(i as f32 / 4.0, 0.0, j as f32 / 4.0);
+    let mut tris: Vec<Triangle> = (0..k * k)
+        .flat_map(|c| {
+            let (i, j) = (c % k, c / k);
+            [
+                Triangle::new(at(i, j), at(i, j + 1), at(i + 1, j + 1)),
+                Triangle::new(at(i, j), at(i + 1, j + 1), at(i + 1, j)),
+            ]
+        })
+        .collect();
+    tris.push(Triangle::new(
+        Vec3::new(0.0, 0.0, 0.0),
+        Vec3::new(0.2, 4.0, 0.0),
+        Vec3::new(0.2, 0.0, 0.0),
+    ));
+    let prims = PrimitiveSet::new(tris, vec![]).unwrap();
+    let mut rng = Pcg64Mcg::seed_from_u64(41);
+    let level: Vec<Ray> = (0..500)
+        .map(|_| {
+            let o = Vec3::new(
+                1.0 + 6.0 * rng.random::<f32>(),
+                0.5 + 3.0 * rng.random::<f32>(),
+                1.0 + 6.0 * rng.random::<f32>(),
+            );
+            let a = std::f32::consts::TAU * rng.random::<f32>();
+            Ray::new(o, Vec3::new(a.cos(), 0.0, a.sin()))
+        })
+        .collect();
+    let tree = KdTree::build(&prims, KdSplit::Sah(SahCosts::DEFAULT), KdLimits::DEFAULT);
+    let mut c = Counters::default();
+    for ray in &level {
+        tree.closest_hit(ray, &mut c);
+    }
+    // Only the upright triangle is ever in the way.
+    assert!(c.prims_tested <= level.len() as u64, "{c:?}");
+    // Down onto the floor, grazing it, and level over it, against naive.
+    let mut rays = level;
+    for _ in 0..500 {
+        let o = Vec3::new(8.0 * rng.random::<f32>(), 4.0, 8.0 * rng.random::<f32>());
+        let d = dir(&mut rng);
+        rays.push(Ray::new(o, Vec3::new(d.x, -d.y.abs() - 1e-3, d.z)));
+        rays.push(Ray::new(o, Vec3::new(d.x, -1e-4, d.z)));
+    }
+    assert_every_rule_matches_naive(&prims, &rays);
+}
+
 /// A fan: every triangle shares the vertex at the origin, so every cell around it holds
 /// them all and every split near it straddles.
 #[test]
@@ -587,7 +641,8 @@ fn fingerprinted_scenes() -> [(&'static str, PrimitiveSet); 2] {
 /// count and [`fingerprint`]'s hash. They were obtained by running this test on the serial
 /// builds of commit b902921 (before any build change): its failure message prints every
 /// actual fingerprint in the form of `WANT`, which was pasted in. A change that is meant
-/// to change trees updates them the same way, and says so.
+/// to change trees updates them the same way, and says so: the SAH's planes in a cell's
+/// face, which cut planar primitives off into flat cells, changed the lattice's SAH trees.
 #[test]
 fn trees_keep_their_exact_layout() {
     #[rustfmt::skip]
@@ -603,9 +658,9 @@ fn trees_keep_their_exact_layout() {
         ("lattice", 1, 156579, 178785, 0x147bc81b0b315963),
         ("lattice", 2, 43801, 93850, 0xaa81977116d7c8e4),
         ("lattice", 3, 152617, 145626, 0x1a2a6b91a3c59a38),
-        ("lattice", 4, 4863, 16752, 0xbe1368cb5b9674bd),
-        ("lattice", 5, 5185, 16752, 0xcf18052ed1102cd4),
-        ("lattice", 6, 5183, 16752, 0xb529dcb711118c72),
+        ("lattice", 4, 10187, 16752, 0x055b013ca11215cf),
+        ("lattice", 5, 17915, 16752, 0xc6987542411a3c0c),
+        ("lattice", 6, 17911, 16752, 0xb8e84e5c2afded54),
     ];
     let mut got = Vec::new();
     for (name, prims) in fingerprinted_scenes() {
