@@ -340,29 +340,27 @@ impl Builder<'_> {
                 // A plane in one of the cell's faces is a candidate only to move the
                 // primitives lying in it into a flat child of their own: without it, a
                 // floor in the cell's bottom face could never be cut off from the empty
-                // space above it, and every ray over the floor would test it. Such a
-                // plane with nothing in it, or with its primitives sent to the side that
-                // is the whole cell, would make a child that is the cell itself.
-                if inside || (planars > 0 && (p == lo || p == hi)) {
+                // space above it, and every ray over the floor would test it.
+                let in_face = planars > 0 && (p == lo || p == hi);
+                if inside || in_face {
                     let pb = 2.0 * (face + (p - lo) * rim) * inv_area;
                     let pa = 2.0 * (face + (hi - p) * rim) * inv_area;
-                    let below = self.cost(pb, pa, nb + planars, na);
-                    let above = if planars == 0 {
-                        // Without planar primitives both sides are the same split.
-                        below
-                    } else {
-                        self.cost(pb, pa, nb, na + planars)
-                    };
-                    let (cost, planar_below) = if inside {
-                        if below <= above {
-                            (below, true)
+                    let below = || self.cost(pb, pa, nb + planars, na);
+                    let above = || self.cost(pb, pa, nb, na + planars);
+                    let (cost, planar_below) = if in_face {
+                        // On the other side, they would leave a child that is the cell
+                        // itself with all its primitives.
+                        if p == lo {
+                            (below(), true)
                         } else {
-                            (above, false)
+                            (above(), false)
                         }
-                    } else if p == lo {
-                        (below, true)
+                    } else if planars == 0 {
+                        // Without planar primitives both sides are the same split.
+                        (below(), true)
                     } else {
-                        (above, false)
+                        let (b, a) = (below(), above());
+                        if b <= a { (b, true) } else { (a, false) }
                     };
                     if best.is_none_or(|b| cost < b.cost) {
                         best = Some(Plane {
