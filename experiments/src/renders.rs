@@ -139,39 +139,48 @@ fn settings() -> Vec<Setting> {
     std::iter::once(REFERENCE).chain(sweep).collect()
 }
 
-fn timed_render(
+/// Renders every one of `options` round robin (`timing::interleave`, so pass r of each
+/// is one pair): per option, the image and counts of its first render (the warm-up),
+/// which the rows report, and its timed passes.
+fn timed_renders(
     scene: &Scene,
     accel: &AnyAccel<'_>,
-    o: &RenderOptions,
+    options: &[RenderOptions],
     repeats: usize,
     cap: Duration,
-) -> Result<(Render, Vec<Pass>)> {
-    // First the render whose image and counts the row reports (and the warm-up), then
-    // repeats as every timing gets them: at least as many as give the median a 95%
-    // interval, and more until it is within ±3% or the cap is spent.
-    let first =
-        render(scene, accel, o, &|_| {}).with_context(|| format!("rendering {}", scene.name))?;
+) -> Result<(Vec<Render>, Vec<Vec<Pass>>)> {
+    let mut first: Vec<Option<Render>> = vec![None; options.len()];
     let mut failed = None;
-    let passes = timing::interleave(&[()], Schedule::alone(repeats, cap), |_| {
+    let items: Vec<usize> = (0..options.len()).collect();
+    let passes = timing::interleave(&items, Schedule::alone(repeats, cap), |&i| {
+        if failed.is_some() {
+            return Pass::default();
+        }
         // The render runs on its own pool: the process's CPU clock sums its workers.
         let cpu = ProcessTime::now();
-        match render(scene, accel, o, &|_| {}) {
-            Ok(r) => Pass {
-                wall: r.elapsed,
-                cpu: cpu.elapsed(),
-            },
+        match render(scene, accel, &options[i], &|_| {}) {
+            Ok(r) => {
+                let pass = Pass {
+                    wall: r.elapsed,
+                    cpu: cpu.elapsed(),
+                };
+                first[i].get_or_insert(r);
+                pass
+            }
             Err(e) => {
                 failed = Some(e);
                 Pass::default()
             }
         }
-    })
-    .pop()
-    .unwrap_or_default();
+    });
     if let Some(e) = failed {
         return Err(e).with_context(|| format!("rendering {}", scene.name));
     }
-    Ok((first, passes))
+    let renders = first
+        .into_iter()
+        .collect::<Option<_>>()
+        .context("a render was never made")?;
+    Ok((renders, passes))
 }
 
 /// Root-mean-square difference of two images of one size over their linear-radiance
@@ -340,12 +349,10 @@ pub fn cost(exp: &Experiment, prims: usize, threads: usize) -> Result<u128> {
                         .sum();
                     cost::timed(&schedule, sweep + one(c, REFERENCE_RAYS_PER_PIXEL))
                 }
-                // Skips on, each rule off alone, all off; each render's first pass,
-                // whose image the row reports, then its timing.
+                // One round renders skips on, each rule off alone and all off.
                 _ => {
                     let renders = 2 + SkipRules::NAMES.len() as u128;
-                    let r = one(c, ABLATION_RAYS_PER_PIXEL);
-                    renders * (r + cost::timed(&schedule, r))
+                    cost::timed(&schedule, renders * one(c, ABLATION_RAYS_PER_PIXEL))
                 }
             };
             cost::build(c, prims) + timing
@@ -443,38 +450,9 @@ fn termination(
 ) -> Result<Vec<Record>> {
     let (exp, scene) = (at.exp, at.scene);
     let settings = settings();
-    let items: Vec<usize> = (0..settings.len()).collect();
+    let options: Vec<RenderOptions> = settings.iter().map(|s| s.options(base)).collect();
     let cap = Duration::from_secs_f64(exp.cell_seconds);
-    let mut first: Vec<Option<Render>> = vec![None; settings.len()];
-    let mut failed = None;
-    let passes = timing::interleave(&items, Schedule::alone(exp.repeats, cap), |&i| {
-        if failed.is_some() {
-            return Pass::default();
-        }
-        // The render runs on its own pool: the process's CPU clock sums its workers.
-        let cpu = ProcessTime::now();
-        match render(scene, accel, &settings[i].options(base), &|_| {}) {
-            Ok(r) => {
-                let pass = Pass {
-                    wall: r.elapsed,
-                    cpu: cpu.elapsed(),
-                };
-                first[i].get_or_insert(r);
-                pass
-            }
-            Err(e) => {
-                failed = Some(e);
-                Pass::default()
-            }
-        }
-    });
-    if let Some(e) = failed {
-        return Err(e).with_context(|| format!("rendering {}", scene.name));
-    }
-    let renders: Vec<Render> = first
-        .into_iter()
-        .collect::<Option<_>>()
-        .context("a termination setting was never rendered")?;
+    let (renders, passes) = timed_renders(scene, accel, &options, exp.repeats, cap)?;
     let truth = &renders[0].image;
     let reference = reference_variant();
     let mut rows = Vec::new();
@@ -508,38 +486,43 @@ fn termination(
     Ok(rows)
 }
 
-/// The rows of the ablation through `accel`: skips on, each rule off alone, all off.
+/// The rows of the ablation through `accel`: skips on, each rule off alone, all off,
+/// timed round robin, each paired with skips on of the same round.
 fn ablation(at: &RowBase<'_>, accel: &AnyAccel<'_>, base: RenderOptions) -> Result<Vec<Record>> {
     let (exp, scene) = (at.exp, at.scene);
-    let cap = Duration::from_secs_f64(exp.cell_seconds);
-    let (on, t_on) = timed_render(scene, accel, &base, exp.repeats, cap)?;
-    let identical = Some(0);
-    let mut rows = vec![Record {
-        mismatches: identical,
-        ..at.row("skips on".into(), &on, &t_on, "", None)
-    }];
-    // Each rule off alone, then all of them: every image must be the same.
-    let ablated = SkipRules::NAMES
-        .into_iter()
-        .map(|name| {
+    let reference = "skips on";
+    let variants: Vec<(String, SkipRules)> = std::iter::once((reference.to_owned(), base.skips))
+        .chain(SkipRules::NAMES.into_iter().map(|name| {
             let rules = SkipRules::ALL.without(name).expect("a known rule");
             (format!("no {name}"), rules)
-        })
-        .chain([("skips off".to_owned(), SkipRules::NONE)]);
-    for (variant, skips) in ablated {
-        let o = RenderOptions { skips, ..base };
-        let (r, t) = timed_render(scene, accel, &o, exp.repeats, cap)?;
-        if !on.image.bit_identical(&r.image) {
+        }))
+        .chain([("skips off".to_owned(), SkipRules::NONE)])
+        .collect();
+    let options: Vec<RenderOptions> = variants
+        .iter()
+        .map(|&(_, skips)| RenderOptions { skips, ..base })
+        .collect();
+    let cap = Duration::from_secs_f64(exp.cell_seconds);
+    let (renders, passes) = timed_renders(scene, accel, &options, exp.repeats, cap)?;
+    let on = &renders[0].image;
+    let mut rows = Vec::new();
+    for (((variant, _), r), t) in variants.into_iter().zip(&renders).zip(&passes) {
+        // Every rule only skips work whose result is known: any change to the image is
+        // a bug in a rule, not a measurement.
+        if !on.bit_identical(&r.image) {
             bail!(
                 "{}: turning off the skip rules ({variant}) changed the image with {}",
                 scene.name,
                 at.config.label()
             );
         }
-        rows.push(Record {
-            mismatches: identical,
-            ..at.row(variant, &r, &t, "", None)
-        });
+        let rel = timing::paired(std::slice::from_ref(t), 1.0, &passes[..1], 1.0);
+        let mut row = Record {
+            mismatches: Some(0),
+            ..at.row(variant, r, t, "", None)
+        };
+        row.set_rel(reference, rel);
+        rows.push(row);
     }
     Ok(rows)
 }
@@ -908,6 +891,22 @@ mod tests {
             ]
         );
         assert!(rows.iter().all(|r| r.mismatches == Some(0)));
+        // Timed round robin: every render as often as the others, each pass paired with
+        // skips on of the same round, which against itself is exactly 1.
+        for r in &rows {
+            assert_eq!(r.repeats, rows[0].repeats, "{r:?}");
+            assert_eq!(r.rel_to, "skips on", "{r:?}");
+            let (lo, m, hi) = (
+                r.rel_ci_lo.unwrap(),
+                r.rel_median.unwrap(),
+                r.rel_ci_hi.unwrap(),
+            );
+            assert!(0.0 < lo && lo <= m && m <= hi, "{r:?}");
+        }
+        assert_eq!(
+            (rows[0].rel_ci_lo, rows[0].rel_median, rows[0].rel_ci_hi),
+            (Some(1.0), Some(1.0), Some(1.0))
+        );
         let rays = |v: &str| rows.iter().find(|r| r.variant == v).unwrap().rays;
         // The spheres scene has zero coefficients and lights behind surfaces, so those
         // two rules each save rays alone; the shadow rules save work, not rays.

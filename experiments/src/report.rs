@@ -52,7 +52,7 @@ fn caption(kind: Kind) -> &'static str {
             "One binary BVH (bvh:width=2) with three kinds of node bound over the same tree and leaves: axis-aligned boxes, oriented boxes fitted by PCA, and 14-DOPs (Kay & Kajiya 1986); boxes and primitives tested per ray, bytes per node, build time (with every node's fit) and trace time per ray, each with its ratio to the boxes'. An oriented-box or 14-DOP test counts as one box test although it costs more."
         }
         Kind::Ablation => {
-            "Render time and rays traced with every skip rule on, each one off alone, and all off; every image was asserted bit-identical to the one with all on."
+            "Render time and rays traced with every skip rule on, each one off alone, and all off, timed round robin, each render's time paired with the one with all on of the same round (the ratio); every image was asserted bit-identical to the one with all on."
         }
     }
 }
