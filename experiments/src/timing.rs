@@ -158,6 +158,12 @@ impl Interval {
     /// Jones 2013, "Rigorous benchmarking in reasonable time"), widened where needed to
     /// contain the order-statistic interval of all samples pooled, which is what remains
     /// when the blocks agree. With one non-empty block this is [`Interval::of`].
+    ///
+    /// When every block median is positive (times, ratios of times) the t interval is
+    /// taken over their logarithms: processes move a timing by a factor, not by an
+    /// amount, and on the linear scale three blocks that disagree by a few times put the
+    /// lower end of a time or a ratio below zero. On the log scale it stays positive,
+    /// and the interval of an inverted ratio is the inverse of the ratio's.
     pub fn of_blocks(blocks: &[Vec<f64>]) -> Option<Interval> {
         let blocks: Vec<&Vec<f64>> = blocks.iter().filter(|b| !b.is_empty()).collect();
         let pooled: Vec<f64> = blocks.iter().flat_map(|b| b.iter().copied()).collect();
@@ -166,20 +172,32 @@ impl Interval {
             return Some(whole);
         }
         let medians: Vec<f64> = blocks.iter().map(|b| median_of(&mut b.to_vec())).collect();
-        let k = medians.len() as f64;
-        let mean = medians.iter().sum::<f64>() / k;
-        let var = medians.iter().map(|m| (m - mean).powi(2)).sum::<f64>() / (k - 1.0);
-        let t = StudentsT::new(0.0, 1.0, k - 1.0)
-            .expect("at least one degree of freedom")
-            .inverse_cdf(0.975);
-        let half = t * (var / k).sqrt();
+        let (lo, hi) = if medians.iter().all(|&m| m > 0.0) {
+            let logs: Vec<f64> = medians.iter().map(|m| m.ln()).collect();
+            let (mean, half) = t_interval(&logs);
+            ((mean - half).exp(), (mean + half).exp())
+        } else {
+            let (mean, half) = t_interval(&medians);
+            (mean - half, mean + half)
+        };
         Some(Interval {
             median: whole.median,
-            lo: (mean - half).min(whole.lo),
-            hi: (mean + half).max(whole.hi),
+            lo: lo.min(whole.lo),
+            hi: hi.max(whole.hi),
             n: pooled.len(),
         })
     }
+}
+
+/// The mean of at least two replicates and the half-width of its 95% Student's t interval.
+fn t_interval(x: &[f64]) -> (f64, f64) {
+    let k = x.len() as f64;
+    let mean = x.iter().sum::<f64>() / k;
+    let var = x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (k - 1.0);
+    let t = StudentsT::new(0.0, 1.0, k - 1.0)
+        .expect("at least one degree of freedom")
+        .inverse_cdf(0.975);
+    (mean, t * (var / k).sqrt())
 }
 
 /// The median of `x` (sorted in place; the mean of the middle two for an even count).
@@ -447,16 +465,41 @@ mod tests {
         assert!(apart.lo <= 1.04 && apart.hi >= 1.36, "{apart:?}");
         assert!(apart.lo <= apart.median && apart.median <= apart.hi);
         assert!(Interval::of(&spell(1.2)).unwrap().half_width() < 0.05);
-        // Block medians 1.035, 1.235, 1.435: mean 1.235, sd 0.2, t(2) = 4.303.
-        let half = 4.302_652_729_911_275 * 0.2 / 3f64.sqrt();
-        assert!((apart.lo - (1.235 - half)).abs() < 1e-9, "{apart:?}");
-        assert!((apart.hi - (1.235 + half)).abs() < 1e-9, "{apart:?}");
+        // Block medians 1.035, 1.235, 1.435; their logarithms have mean 0.202212 and sd
+        // 0.163562, t(2) = 4.303, so exp(0.202212 ∓ 4.303 · 0.163562 / √3) (computed
+        // apart from this code).
+        assert!((apart.lo - 0.815_382_914_036_307).abs() < 1e-9, "{apart:?}");
+        assert!((apart.hi - 1.837_713_753_137_802).abs() < 1e-9, "{apart:?}");
         // Empty blocks are ignored; no samples at all is no interval.
         assert_eq!(
             Interval::of_blocks(&[vec![], one.clone()]),
             Interval::of(&one)
         );
         assert_eq!(Interval::of_blocks(&[vec![], vec![]]), None);
+    }
+
+    #[test]
+    fn blocks_a_factor_apart_keep_the_interval_positive_and_inverse_for_inverses() {
+        // Three processes that put a ratio at 0.1, 1 and 10: on the linear scale the t
+        // interval would be 3.7 ± 13.5, below zero; on the log scale it is
+        // exp(0 ∓ 4.303 · 2.302585 / √3) = 0.00328 to 304.9.
+        let ratios = [vec![0.1; 4], vec![1.0; 4], vec![10.0; 4]];
+        let r = Interval::of_blocks(&ratios).unwrap();
+        // Relative to 1e-9: statrs's t quantile and the one these were computed with
+        // differ in the tenth digit, which the wide interval magnifies.
+        assert!((r.lo / 0.003_279_912_728_070 - 1.0).abs() < 1e-9, "{r:?}");
+        assert!((r.hi / 304.886_160_976_727 - 1.0).abs() < 1e-9, "{r:?}");
+        // The same ratios the other way round: the interval of 1/x is 1/(that of x).
+        let inverse: Vec<Vec<f64>> = ratios
+            .iter()
+            .map(|b| b.iter().map(|x| 1.0 / x).collect())
+            .collect();
+        let i = Interval::of_blocks(&inverse).unwrap();
+        assert!((i.lo * r.hi - 1.0).abs() < 1e-12 && (i.hi * r.lo - 1.0).abs() < 1e-12);
+        // A block median of zero (nothing measured) leaves the linear scale.
+        let zero = Interval::of_blocks(&[vec![0.0; 4], vec![1.0; 4], vec![2.0; 4]]).unwrap();
+        let half = 4.302_652_729_911_275 * 1.0 / 3f64.sqrt();
+        assert!((zero.lo - (1.0 - half)).abs() < 1e-9, "{zero:?}");
     }
 
     #[test]
