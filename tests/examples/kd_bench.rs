@@ -7,6 +7,9 @@
 //! - `sweep SCENE CONFIG...`: the same table for each config given (one per argument,
 //!   e.g. `kd-sah:ci=5,empty_bonus=0.2`), then the configs ranked by summed time per ray,
 //!   to check the defaults by measurement.
+//! - `builds SCENE ROUNDS CONFIG...`: each config's build time in interleaved rounds, the
+//!   median and its ratio to the first config's, with the tree's size and SAH cost, so
+//!   that a change to a builder shows both its speed and whether the tree changed.
 //!
 //! `cargo run --release -p raylab-tests --features tools --example kd_bench -- rules`
 //!
@@ -66,8 +69,12 @@ fn main() {
         Some("scaling") => scaling(&args[1..]),
         Some("rules") => rules(args.get(1).map_or("builtin:soup?n=100000", String::as_str)),
         Some("sweep") if args.len() >= 3 => sweep(&args[1], &args[2..]),
+        Some("builds") if args.len() >= 4 => builds(&args[1], &args[2], &args[3..]),
         _ => {
-            eprintln!("usage: kd_bench scaling [N ...] | rules [SCENE] | sweep SCENE CONFIG...");
+            eprintln!(
+                "usage: kd_bench scaling [N ...] | rules [SCENE] | sweep SCENE CONFIG... \
+                 | builds SCENE ROUNDS CONFIG..."
+            );
             std::process::exit(2);
         }
     }
@@ -279,5 +286,59 @@ fn sweep(name: &str, configs: &[String]) {
     println!("# summed ns/ray over the four kinds, best first");
     for (t, label) in totals {
         println!("{t:>9.0}  {label}");
+    }
+}
+
+fn builds(name: &str, rounds: &str, configs: &[String]) {
+    let scene = raylab_datasets::resolve(name).unwrap();
+    let rounds: usize = rounds.parse().expect("ROUNDS is an integer");
+    let configs: Vec<AccelConfig> = configs
+        .iter()
+        .map(|c| AccelConfig::parse(c).unwrap_or_else(|e| panic!("{c}: {e}")))
+        .collect();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("a one-thread pool");
+    // Round r builds every config before round r + 1 builds any, so that load elsewhere
+    // falls on all of them alike; the ratio to the first config is taken per round.
+    let mut times = vec![Vec::with_capacity(rounds); configs.len()];
+    let mut infos = Vec::new();
+    for _ in 0..rounds.max(1) {
+        infos.clear();
+        for (c, t) in configs.iter().zip(times.iter_mut()) {
+            let (built, cpu) =
+                pool.install(|| cpu_per_call(|| AnyAccel::build(c, &scene.prims).expect("builds")));
+            t.push(cpu.as_secs_f64() * 1e3);
+            infos.push(built.info);
+        }
+    }
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    println!(
+        "# scene {} ({} prims), {} rounds, one thread, CPU time",
+        scene.name,
+        scene.prims.len(),
+        rounds.max(1)
+    );
+    println!(
+        "{:<58} {:>9} {:>9} {:>9} {:>9} {:>10} {:>6} {:>10}",
+        "structure", "cpu_ms", "ratio", "nodes", "leaves", "prim_refs", "depth", "sah_cost"
+    );
+    for ((c, t), info) in configs.iter().zip(&times).zip(&infos) {
+        let ratio = median(t.iter().zip(&times[0]).map(|(a, b)| a / b).collect());
+        println!(
+            "{:<58} {:>9.1} {:>9.3} {:>9} {:>9} {:>10} {:>6} {:>10.4}",
+            c.label(),
+            median(t.clone()),
+            ratio,
+            info.nodes,
+            info.leaves,
+            info.prim_refs,
+            info.max_depth,
+            info.sah_cost.unwrap_or(f64::NAN)
+        );
     }
 }

@@ -63,11 +63,17 @@ impl Event {
 
     #[inline]
     fn kind(self) -> Kind {
-        match (self.0 >> 30) & 3 {
+        match self.kind_index() {
             0 => Kind::End,
             1 => Kind::Planar,
             _ => Kind::Start,
         }
+    }
+
+    /// The kind as its discriminant, which the sweep uses as an index without decoding.
+    #[inline]
+    fn kind_index(self) -> usize {
+        ((self.0 >> 30) & 3) as usize
     }
 
     #[inline]
@@ -193,6 +199,50 @@ struct Scratch {
     /// The straddlers' new events below and above the split being made, kept from split
     /// to split so that their lists are allocated once per task, not once per node.
     clipped: [Events; 2],
+    /// The lists of the nodes this task has split or made leaves, for the children it
+    /// splits next.
+    lists: ListPool,
+}
+
+/// Event lists no node is using, by capacity: class `c` holds the lists whose capacity is
+/// at least 2^c and below 2^(c+1). Every split needs six lists and gives back three;
+/// taken from the allocator, zeroed, and freed, they cost about a twelfth of the build of
+/// real:bunny, whose nodes are mostly small, and half that from here. The contents of a
+/// list given back are stale but initialised, so a list taken again is zeroed only past
+/// its old length.
+#[derive(Default)]
+struct ListPool {
+    by_class: Vec<Vec<Vec<Event>>>,
+}
+
+impl ListPool {
+    /// A list of `len` events of no particular value.
+    fn take(&mut self, len: usize) -> Vec<Event> {
+        // Every list of the class ⌈log2 len⌉ is long enough; the next one's too, at no
+        // more than four times the memory needed.
+        let c = len.next_power_of_two().trailing_zeros() as usize;
+        let found = (c..c + 2).find_map(|c| self.by_class.get_mut(c)?.pop());
+        match found {
+            Some(mut list) => {
+                list.resize(len, Event(0));
+                list
+            }
+            None => vec![Event(0); len],
+        }
+    }
+
+    fn give_back(&mut self, lists: Events) {
+        for list in lists {
+            if list.capacity() == 0 {
+                continue;
+            }
+            let c = list.capacity().ilog2() as usize;
+            if self.by_class.len() <= c {
+                self.by_class.resize_with(c + 1, Vec::new);
+            }
+            self.by_class[c].push(list);
+        }
+    }
 }
 
 impl Shared<'_> {
@@ -226,6 +276,7 @@ impl Shared<'_> {
         spare.unwrap_or_else(|| Scratch {
             side: vec![Side::Both; self.prims.len()],
             clipped: Default::default(),
+            lists: ListPool::default(),
         })
     }
 
@@ -248,10 +299,10 @@ impl Builder<'_> {
     fn node(&mut self, cell: Aabb, events: Events, n: usize, depth: u32, bad_refines: u32) {
         let shared = self.shared;
         if n <= shared.leaf || depth >= shared.max_depth {
-            return self.leaf(&events, depth);
+            return self.leaf(events, depth);
         }
         let Some(plane) = self.find_plane(&cell, &events, n) else {
-            return self.leaf(&events, depth);
+            return self.leaf(events, depth);
         };
         // pbrt-v3 KdTreeAccel: a split that costs more than the leaf is a "bad refine";
         // a few are allowed, since splits below it may still pay, but not when it is far
@@ -259,7 +310,7 @@ impl Builder<'_> {
         let leaf_cost = shared.costs.ci * n as f32;
         let bad_refines = bad_refines + u32::from(plane.cost > leaf_cost);
         if (plane.cost > 4.0 * leaf_cost && n < 16) || bad_refines >= MAX_BAD_REFINES {
-            return self.leaf(&events, depth);
+            return self.leaf(events, depth);
         }
         let index = self.out.push_interior(plane.axis, plane.pos);
         let ((below_cell, below, nb), (above_cell, above, na)) = self.split(&cell, events, &plane);
@@ -283,16 +334,21 @@ impl Builder<'_> {
         }
     }
 
-    fn leaf(&mut self, events: &Events, depth: u32) {
+    fn leaf(&mut self, events: Events, depth: u32) {
         // Every primitive has exactly one start or planar event on each axis.
         let ids = events[0].iter().filter(|e| e.kind() != Kind::End);
         self.out.push_leaf(ids.map(|e| e.prim()), depth);
+        self.scratch.lists.give_back(events);
     }
 
     /// The SAH cost of a split with `nb`/`na` primitives in children whose areas are the
     /// fractions `pb`/`pa` of the node's.
+    ///
+    /// The counts are `u32` (a node holds fewer than [`SAH_MAX_PRIMS`]), whose conversion
+    /// to `f32` is one instruction where a `usize`'s is several: the sweep evaluates this
+    /// at every candidate plane.
     #[inline]
-    fn cost(&self, pb: f32, pa: f32, nb: usize, na: usize) -> f32 {
+    fn cost(&self, pb: f32, pa: f32, nb: u32, na: u32) -> f32 {
         let costs = &self.shared.costs;
         let bonus = if nb == 0 || na == 0 {
             costs.empty_bonus
@@ -321,20 +377,22 @@ impl Builder<'_> {
             }
             let (e1, e2) = (ext[(axis + 1) % 3], ext[(axis + 2) % 3]);
             let (face, rim) = (e1 * e2, e1 + e2);
-            let (mut nb, mut na) = (0usize, n);
+            let (mut nb, mut na) = (0u32, n as u32);
             let mut i = 0;
             while i < list.len() {
                 let p = list[i].pos();
                 let at = list[i].pos_key();
                 // The events at one position, by kind; in sorted order they are adjacent.
-                let mut by_kind = [0usize; 3];
+                // The fourth slot is never counted: it lets the kind's two bits index
+                // the array with no bounds check.
+                let mut by_kind = [0u32; 4];
                 while let Some(e) = list.get(i)
                     && e.pos_key() == at
                 {
-                    by_kind[e.kind() as usize] += 1;
+                    by_kind[e.kind_index()] += 1;
                     i += 1;
                 }
-                let [ends, planars, starts] = by_kind;
+                let [ends, planars, starts, _] = by_kind;
                 na -= ends + planars;
                 let inside = lo < p && p < hi;
                 // A plane in one of the cell's faces is a candidate only to move the
@@ -390,7 +448,11 @@ impl Builder<'_> {
     ) -> ((Aabb, Events, usize), (Aabb, Events, usize)) {
         let (k, p) = (plane.axis, plane.pos);
         let (below_cell, above_cell) = cell.split_at(k, p);
-        let Scratch { side, clipped } = &mut self.scratch;
+        let Scratch {
+            side,
+            clipped,
+            lists,
+        } = &mut self.scratch;
         let [clipped_below, clipped_above] = clipped;
         for list in clipped_below.iter_mut().chain(clipped_above.iter_mut()) {
             list.clear();
@@ -448,8 +510,8 @@ impl Builder<'_> {
             // two events per primitive, so it never grows.
             clipped_below[axis].sort_unstable();
             clipped_above[axis].sort_unstable();
-            let mut b = Merge::new(2 * nb, &clipped_below[axis]);
-            let mut a = Merge::new(2 * na, &clipped_above[axis]);
+            let mut b = Merge::new(lists.take(2 * nb + 1), &clipped_below[axis]);
+            let mut a = Merge::new(lists.take(2 * na + 1), &clipped_above[axis]);
             for &e in &events[axis] {
                 let s = side[e.prim() as usize];
                 b.offer(e, s == Side::Below);
@@ -458,6 +520,7 @@ impl Builder<'_> {
             below[axis] = b.finish();
             above[axis] = a.finish();
         }
+        lists.give_back(events);
         ((below_cell, below, nb), (above_cell, above, na))
     }
 }
@@ -466,8 +529,7 @@ impl Builder<'_> {
 ///
 /// Which child an event goes to follows no pattern a branch predictor could learn, so
 /// every event is written to both children's lists and only the one it belongs to moves
-/// on: the lists are allocated zeroed, one slot beyond what they can hold, for that
-/// write.
+/// on: the lists are given one slot beyond what they can hold, for that write.
 struct Merge<'a> {
     out: Vec<Event>,
     len: usize,
@@ -475,13 +537,10 @@ struct Merge<'a> {
 }
 
 impl<'a> Merge<'a> {
-    /// A list for at most `capacity` events, `new` among them.
-    fn new(capacity: usize, new: &'a [Event]) -> Self {
-        Self {
-            out: vec![Event(0); capacity + 1],
-            len: 0,
-            new,
-        }
+    /// Writes into `out`, whose length is one more than the events it will hold, `new`
+    /// among them; what it holds now is overwritten.
+    fn new(out: Vec<Event>, new: &'a [Event]) -> Self {
+        Self { out, len: 0, new }
     }
 
     /// Appends `e` if `keep`, after every new event that sorts before it: the events
@@ -720,7 +779,7 @@ mod tests {
             ),
             (vec![ev(1.0, 1), ev(1.0, 3)], vec![ev(1.0, 2), ev(1.0, 4)]),
         ] {
-            let mut merge = Merge::new(a.len() + b.len(), &b);
+            let mut merge = Merge::new(vec![Event(1); a.len() + b.len() + 1], &b);
             for &e in &a {
                 merge.offer(e, true);
             }
@@ -729,6 +788,25 @@ mod tests {
             union.sort_unstable();
             assert_eq!(merged, union);
         }
+    }
+
+    /// A list given back serves a later request it is long enough for, with its old
+    /// allocation, and never one it is too short for.
+    #[test]
+    fn pooled_lists_are_reused_only_when_long_enough() {
+        let mut pool = ListPool::default();
+        let list = pool.take(100);
+        assert_eq!(list.len(), 100);
+        let ptr = list.as_ptr();
+        pool.give_back([list, Vec::new(), vec![Event(3); 5]]);
+        // A capacity of 100 is in the class of 64 to 127, which serves up to 64.
+        let again = pool.take(64);
+        assert_eq!((again.len(), again.as_ptr()), (64, ptr));
+        let bigger = pool.take(101);
+        assert_eq!(bigger.len(), 101);
+        assert_ne!(bigger.as_ptr(), ptr);
+        let small = pool.take(4);
+        assert_eq!(small, vec![Event(3); 4]);
     }
 
     #[test]
