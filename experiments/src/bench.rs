@@ -242,7 +242,8 @@ pub fn run(args: &BenchArgs) -> Result<u64> {
         .map(|i| (ref_label.clone(), i));
     }
     let commit = git_commit();
-    let mismatches: u64 = rows.iter().map(|r| r.mismatches).sum();
+    let mismatches =
+        crate::check::required_mismatches(rows.iter().map(|r| (&r.config, r.mismatches)));
 
     if let Some((csv_file, json_file, csv_path, json_path)) = out {
         let csv = to_csv(&records(&rows, &scene, &kind_name(args), args, &commit))

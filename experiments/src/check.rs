@@ -142,6 +142,7 @@ pub fn run(args: &CheckArgs) -> Result<u64> {
     }
     bar.finish_and_clear();
     let total: u64 = rows.iter().map(|r| r.mismatches).sum();
+    let required = required_mismatches(rows.iter().map(|r| (&r.config, r.mismatches)));
 
     // The file first: it is the durable result, and stdout may be a closed pipe.
     if let (Some(file), Some(path)) = (csv_out, &args.csv) {
@@ -154,13 +155,29 @@ pub fn run(args: &CheckArgs) -> Result<u64> {
     if let Some(path) = &args.csv {
         writeln!(out, "wrote {} ({} rows)", path.display(), rows.len()).context(STDOUT)?;
     }
-    if total == 0 {
-        writeln!(out, "mismatches: 0")
-    } else {
-        writeln!(out, "mismatches: {total} (FAILED)")
+    writeln!(out, "{}", mismatch_summary(total, required)).context(STDOUT)?;
+    Ok(required)
+}
+
+/// The mismatches that fail `check` and `bench`: those of the structures that answer
+/// with raylab's kernels, which must equal naive bit for bit. A structure with kernels
+/// of its own (Embree) can differ from naive at a shared edge or a tie, so its
+/// mismatches are reported and do not fail the command.
+pub(crate) fn required_mismatches<'a>(rows: impl Iterator<Item = (&'a AccelConfig, u64)>) -> u64 {
+    rows.filter(|(c, _)| c.own_kernels()).map(|(_, m)| m).sum()
+}
+
+/// The last line of `check`: every mismatch, and which of them fail it.
+fn mismatch_summary(total: u64, required: u64) -> String {
+    match (total, required) {
+        (0, _) => "mismatches: 0".to_owned(),
+        (t, 0) => format!(
+            "mismatches: {t}, all from structures with kernels of their own (reported, not \
+             required to be zero)"
+        ),
+        (t, r) if t == r => format!("mismatches: {t} (FAILED)"),
+        (t, r) => format!("mismatches: {t}, {r} from structures with raylab's kernels (FAILED)"),
     }
-    .context(STDOUT)?;
-    Ok(total)
 }
 
 /// Splits `--kinds` into ray kinds; `all` stands for every kind.
@@ -295,6 +312,30 @@ fn csv_bytes(rows: &[Row], seed: u64, commit: &str) -> std::io::Result<Vec<u8>> 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Only the structures with raylab's kernels must agree; the summary says which
+    /// mismatches failed the command. (Embree, the one structure with kernels of its own,
+    /// is tested by `cli embree` with the feature.)
+    #[test]
+    fn only_mismatches_of_raylabs_kernels_fail() {
+        let bvh = AccelConfig::parse("bvh").unwrap();
+        let grid = AccelConfig::parse("grid").unwrap();
+        assert_eq!(required_mismatches([(&bvh, 0), (&grid, 0)].into_iter()), 0);
+        assert_eq!(required_mismatches([(&bvh, 2), (&grid, 3)].into_iter()), 5);
+        assert_eq!(mismatch_summary(0, 0), "mismatches: 0");
+        assert_eq!(mismatch_summary(5, 5), "mismatches: 5 (FAILED)");
+        let only_own = mismatch_summary(3, 0);
+        assert!(
+            only_own.starts_with("mismatches: 3, all from structures with kernels of their own"),
+            "{only_own}"
+        );
+        assert!(!only_own.contains("FAILED"));
+        let mixed = mismatch_summary(4, 1);
+        assert!(
+            mixed.ends_with("1 from structures with raylab's kernels (FAILED)"),
+            "{mixed}"
+        );
+    }
 
     #[test]
     fn lists_split_and_expand_all() {

@@ -1,9 +1,10 @@
 //! `raylab`: cross-check acceleration structures, trace ray files, render, run experiments,
 //! list and write scenes.
 //!
-//! Exit codes: 0 success, 1 `check` or `bench` found mismatches or `stress` a non-zero
-//! required-zero count, 2 bad input (usage errors from
-//! clap, and every error this binary reports as one `raylab: error: ...` line).
+//! Exit codes: 0 success, 1 `check` or `bench` found mismatches in a structure that
+//! answers with raylab's kernels (Embree's are reported only) or `stress` a non-zero
+//! required-zero count, 2 bad input (usage errors from clap, and every error this binary
+//! reports as one `raylab: error: ...` line).
 
 mod analysis;
 mod animation;
@@ -97,8 +98,8 @@ struct PlotArgs {
     out: Option<std::path::PathBuf>,
 }
 
-/// Exit code when `check` finds a structure that disagrees with the reference, or
-/// `stress` a non-zero required-zero count.
+/// Exit code when `check` or `bench` finds a structure with raylab's kernels that
+/// disagrees with the reference, or `stress` a non-zero required-zero count.
 const EXIT_MISMATCH: u8 = 1;
 /// Exit code for bad input of any kind (the same code clap uses for usage errors).
 const EXIT_BAD_INPUT: u8 = 2;

@@ -232,6 +232,61 @@ fn embree_is_checked_by_primitive_ids_and_benched_without_counts() {
     assert_eq!(rows[0]["mismatches"], "0", "{text}");
 }
 
+/// Embree's kernels are not raylab's: on the gears, where teeth meet edge to edge, a few
+/// rays in a thousand hit a different primitive or miss (Debian's Embree 3.13). `check`
+/// and `bench` report those mismatches and succeed; only structures with raylab's
+/// kernels must agree with naive. Should a later Embree agree here, this test needs a
+/// scene where it does not.
+#[cfg(feature = "embree")]
+#[test]
+fn embree_mismatches_are_reported_and_fail_neither_check_nor_bench() {
+    let o = raylab(&[
+        "check",
+        "--scene",
+        "builtin:gears",
+        "--accel",
+        "embree,bvh",
+        "--rays",
+        "1000",
+    ]);
+    let out = stdout(&o);
+    assert_eq!(o.status.code(), Some(0), "{out}{}", stderr(&o));
+    let last = out.lines().last().unwrap();
+    assert!(
+        last.starts_with("mismatches: ")
+            && last.ends_with(
+                "all from structures with kernels of their own (reported, not required to be zero)"
+            ),
+        "{out}"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("b.csv");
+    let o = raylab(&[
+        "bench",
+        "--scene",
+        "builtin:gears",
+        "--accel",
+        "embree,bvh",
+        "--kind",
+        "random",
+        "--rays",
+        "1000",
+        "--repeats",
+        "1",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let rows = csv_rows(&text);
+    let mismatches = |accel: &str| -> u64 {
+        let row = rows.iter().find(|r| r["accel"] == accel).unwrap();
+        row["mismatches"].parse().unwrap()
+    };
+    assert!(mismatches("embree") > 0, "{text}");
+    assert_eq!(mismatches("bvh"), 0, "{text}");
+}
+
 #[cfg(unix)]
 #[test]
 fn ctrl_c_leaves_no_temporary_file_and_the_previous_output_as_it_was() {
