@@ -218,8 +218,8 @@ struct ListPool {
 impl ListPool {
     /// A list of `len` events of no particular value.
     fn take(&mut self, len: usize) -> Vec<Event> {
-        // Every list of the class ⌈log2 len⌉ is long enough; the next one's too, at no
-        // more than four times the memory needed.
+        // Every list of the class ⌈log2 len⌉ is long enough, at less than four times the
+        // memory needed; the next class's too, at less than eight.
         let c = len.next_power_of_two().trailing_zeros() as usize;
         let found = (c..c + 2).find_map(|c| self.by_class.get_mut(c)?.pop());
         match found {
@@ -506,8 +506,8 @@ impl Builder<'_> {
         let mut above: Events = Default::default();
         for axis in 0..3 {
             // One pass sends each event to its side in order and merges the sorted new
-            // events in as it goes. Each child's list is allocated once, for its at most
-            // two events per primitive, so it never grows.
+            // events in as it goes. Each child's list is taken once, long enough for its
+            // at most two events per primitive, so it never grows.
             clipped_below[axis].sort_unstable();
             clipped_above[axis].sort_unstable();
             let mut b = Merge::new(lists.take(2 * nb + 1), &clipped_below[axis]);
