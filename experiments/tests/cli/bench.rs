@@ -188,6 +188,19 @@ fn bench_bad_arguments_exit_2() {
     }
 }
 
+/// The CSV of a `bench` with `args` that must succeed.
+#[cfg(feature = "embree")]
+fn bench_csv(args: &[&str]) -> String {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("b.csv");
+    let mut all = vec!["bench"];
+    all.extend_from_slice(args);
+    all.extend(["--csv", csv.to_str().unwrap()]);
+    let o = raylab(&all);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    std::fs::read_to_string(&csv).unwrap()
+}
+
 /// `--accel embree` (cargo feature `embree`): checked by primitive ids, said so on
 /// stderr, benched with its counters empty.
 #[cfg(feature = "embree")]
@@ -207,10 +220,7 @@ fn embree_is_checked_by_primitive_ids_and_benched_without_counts() {
     assert!(out.contains("embree:quality=medium,threads=1"), "{out}");
     assert!(out.ends_with("mismatches: 0\n"), "{out}");
     assert!(stderr(&o).contains("embree: answers with its own kernels"));
-    let dir = tempfile::tempdir().unwrap();
-    let csv = dir.path().join("b.csv");
-    let o = raylab(&[
-        "bench",
+    let text = bench_csv(&[
         "--scene",
         "builtin:soup?n=2000&seed=3",
         "--accel",
@@ -219,11 +229,7 @@ fn embree_is_checked_by_primitive_ids_and_benched_without_counts() {
         "300",
         "--repeats",
         "1",
-        "--csv",
-        csv.to_str().unwrap(),
     ]);
-    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let text = std::fs::read_to_string(&csv).unwrap();
     let rows = csv_rows(&text);
     assert_eq!(rows.len(), 1, "{text}");
     assert_eq!(rows[0]["accel"], "embree");
@@ -259,10 +265,7 @@ fn embree_mismatches_are_reported_and_fail_neither_check_nor_bench() {
             ),
         "{out}"
     );
-    let dir = tempfile::tempdir().unwrap();
-    let csv = dir.path().join("b.csv");
-    let o = raylab(&[
-        "bench",
+    let text = bench_csv(&[
         "--scene",
         "builtin:gears",
         "--accel",
@@ -273,11 +276,7 @@ fn embree_mismatches_are_reported_and_fail_neither_check_nor_bench() {
         "1000",
         "--repeats",
         "1",
-        "--csv",
-        csv.to_str().unwrap(),
     ]);
-    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let text = std::fs::read_to_string(&csv).unwrap();
     let rows = csv_rows(&text);
     let mismatches = |accel: &str| -> u64 {
         let row = rows.iter().find(|r| r["accel"] == accel).unwrap();
