@@ -291,7 +291,10 @@ fn sweep(name: &str, configs: &[String]) {
 
 fn builds(name: &str, rounds: &str, configs: &[String]) {
     let scene = raylab_datasets::resolve(name).unwrap();
-    let rounds: usize = rounds.parse().expect("ROUNDS is an integer");
+    let rounds = rounds
+        .parse::<usize>()
+        .expect("ROUNDS is an integer")
+        .max(1);
     let configs: Vec<AccelConfig> = configs
         .iter()
         .map(|c| AccelConfig::parse(c).unwrap_or_else(|e| panic!("{c}: {e}")))
@@ -304,7 +307,7 @@ fn builds(name: &str, rounds: &str, configs: &[String]) {
     // falls on all of them alike; the ratio to the first config is taken per round.
     let mut times = vec![Vec::with_capacity(rounds); configs.len()];
     let mut infos = Vec::new();
-    for _ in 0..rounds.max(1) {
+    for _ in 0..rounds {
         infos.clear();
         for (c, t) in configs.iter().zip(times.iter_mut()) {
             let (built, cpu) =
@@ -321,7 +324,7 @@ fn builds(name: &str, rounds: &str, configs: &[String]) {
         "# scene {} ({} prims), {} rounds, one thread, CPU time",
         scene.name,
         scene.prims.len(),
-        rounds.max(1)
+        rounds
     );
     println!(
         "{:<58} {:>9} {:>9} {:>9} {:>9} {:>10} {:>6} {:>10}",
