@@ -93,8 +93,15 @@ impl Splitter for Sweep {
                 let cost = BUILD_COST.traversal as f32 * node_area
                     + BUILD_COST.intersection as f32
                         * (i as f32 * self.left_area[i - 1] + (n - i) as f32 * grow.surface_area());
-                // `<=` while sweeping down keeps the lowest position among equal costs.
-                if axis_best.is_none_or(|(c, _)| cost <= c) {
+                // Among equal costs the most even split wins, the lower position of two
+                // equally even ones. Where every split costs the same (copies of one
+                // primitive), the first position would peel off one primitive per
+                // level: a chain as deep as there are primitives, built in quadratic
+                // time.
+                let better = |(c, j): (f32, usize)| {
+                    cost < c || (cost == c && (2 * i).abs_diff(n) <= (2 * j).abs_diff(n))
+                };
+                if axis_best.is_none_or(better) {
                     axis_best = Some((cost, i));
                 }
             }
