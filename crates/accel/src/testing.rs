@@ -214,14 +214,35 @@ pub fn tricky_rays(prims: &PrimitiveSet, b: &Aabb, count: usize, seed: u64) -> V
 /// agree with each other; returns how many rays hit something (so a test can check that
 /// it tested something).
 pub fn assert_matches_naive<A: Accelerator>(what: &str, accel: &A, rays: &[Ray]) -> usize {
-    let naive = Naive::build(accel.prims());
-    let mut hits = 0;
-    for (i, r) in rays.iter().enumerate() {
-        let want = Answers::of(&naive, r);
-        assert!(want.is_consistent(), "naive on ray {i} {r:?}: {want:?}");
-        let got = Answers::of(accel, r);
-        assert_eq!(got, want, "{what}: ray {i} {r:?}");
-        hits += usize::from(want.any);
+    assert_answers(what, accel, rays, &naive_answers(accel.prims(), rays))
+}
+
+/// Naive's answers to `rays`, checked to agree with each other, for tests that compare
+/// many structures over one set with [`assert_answers`] and need not ask naive again
+/// for each.
+pub fn naive_answers(prims: &PrimitiveSet, rays: &[Ray]) -> Vec<Answers> {
+    let naive = Naive::build(prims);
+    rays.iter()
+        .enumerate()
+        .map(|(i, r)| {
+            let want = Answers::of(&naive, r);
+            assert!(want.is_consistent(), "naive on ray {i} {r:?}: {want:?}");
+            want
+        })
+        .collect()
+}
+
+/// Asserts that `accel` gives `want`, naive's answers from [`naive_answers`], to every
+/// ray; returns how many rays hit something.
+pub fn assert_answers<A: Accelerator>(
+    what: &str,
+    accel: &A,
+    rays: &[Ray],
+    want: &[Answers],
+) -> usize {
+    assert_eq!(rays.len(), want.len(), "{what}: one answer per ray");
+    for (i, (r, want)) in rays.iter().zip(want).enumerate() {
+        assert_eq!(&Answers::of(accel, r), want, "{what}: ray {i} {r:?}");
     }
-    hits
+    want.iter().filter(|w| w.any).count()
 }

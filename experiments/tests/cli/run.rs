@@ -5,7 +5,9 @@ use crate::common;
 use common::{bad_input, raylab, stderr, write};
 use raylab_accel::AccelConfig;
 
-/// A tiny suite touching every experiment kind, small enough for the test profile.
+/// A tiny suite touching every experiment kind, small enough for the test profile: its
+/// timed passes trace 1000 rays, not the default 20,000, which took three quarters of
+/// this test's time.
 const TINY_SPEC: &str = r#"
 suite = "tiny"
 [[experiment]]
@@ -15,17 +17,20 @@ sizes = [100, 400]
 ray_kinds = ["random"]
 rays = 200
 repeats = 2
+pass_rays = 1000
 [[experiment]]
 kind = "scenes"
 scenes = ["builtin:spheres"]
 rays = 200
 repeats = 2
+pass_rays = 1000
 [[experiment]]
 kind = "sah-vs-measured"
 scenes = ["builtin:soup?n=200"]
 ray_kinds = ["random"]
 rays = 100
 repeats = 1
+pass_rays = 1000
 [[experiment]]
 kind = "kernel-precision"
 scenes = ["builtin:icosphere?level=1"]

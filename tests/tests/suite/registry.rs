@@ -86,19 +86,30 @@ fn registry() -> Registry {
     r
 }
 
+/// The conformance scenes of up to this many primitives. The structure under test is as
+/// slow as naive, and on the larger scenes the suite's checks would then take most of
+/// the suite's time while showing nothing the smaller ones do not.
+const SMALL_SCENE: usize = 1000;
+
 #[test]
-fn a_structure_registered_in_a_test_passes_the_conformance_suite() {
+fn a_structure_registered_in_a_test_passes_the_conformance_suite_on_its_small_scenes() {
     let r = registry();
     let configs = r.parse_list("reverse-naive").unwrap();
     assert_eq!(configs[0].label(), "reverse-naive:stop_at_first=off");
     assert!(r.all().iter().any(|c| c.name() == "reverse-naive"));
     let mut compared = 0;
+    let mut scenes = 0;
     for name in conformance_scenes() {
         let scene = raylab_datasets::resolve(&name).unwrap();
+        if scene.prims.flat_len() > SMALL_SCENE {
+            continue;
+        }
+        scenes += 1;
         let (failures, n) = check_structures(&scene, &configs);
         assert!(failures.is_empty(), "{name}: {:?}", &failures[..1]);
         compared += n;
     }
+    assert!(scenes >= 10, "{scenes} scenes checked");
     assert!(compared > 10_000, "{compared} rays compared");
 }
 

@@ -1,7 +1,10 @@
 use super::*;
 use crate::prims::PrimRef;
 use crate::stats::{Counters, NoStats};
-use crate::testing::{assert_matches_naive, degenerate_scenes, geometric_planes, rays_for, soup};
+use crate::testing::{
+    assert_answers, assert_matches_naive, degenerate_scenes, geometric_planes, naive_answers,
+    rays_for, soup,
+};
 use raylab_geom::{Aabb, Vec3};
 
 fn configs() -> Vec<BvhConfig> {
@@ -25,9 +28,7 @@ fn configs() -> Vec<BvhConfig> {
                 }
             }
             // Over the default builder's trees only: the fit reads the tree, not how it
-            // was split, and on the degenerate inputs the sweep's trees are chains as
-            // deep as there are primitives, where fitting every node to its primitives
-            // takes quadratic time.
+            // was split.
             for bounds in [BoundKind::Obb, BoundKind::Dop14] {
                 if builder != BvhBuilder::Binned {
                     continue;
@@ -297,10 +298,40 @@ fn every_form_matches_naive_under_every_instruction_set_of_this_cpu() {
 fn every_builder_matches_naive_on_degenerate_inputs() {
     for (name, prims) in degenerate_scenes() {
         let rays = rays_for(&prims, 200, 1);
+        let want = naive_answers(&prims, &rays);
         for config in configs() {
             let bvh = Bvh::build(&prims, config);
             check_structure(&bvh);
-            assert_matches_naive(&format!("{name} {config:?}"), &bvh, &rays);
+            assert_answers(&format!("{name} {config:?}"), &bvh, &rays, &want);
+        }
+    }
+}
+
+/// Where every split costs the same, each builder still halves: copies of one triangle
+/// give no rule a reason to prefer any split, and a tree that peeled one copy per level
+/// would be as deep as there are copies.
+#[test]
+fn copies_of_one_triangle_make_a_balanced_tree_for_every_builder() {
+    let tri = soup(1, 0.5, 3)[0];
+    let n = 4096;
+    let prims = PrimitiveSet::new(vec![tri; n], vec![]).unwrap();
+    for builder in BvhBuilder::ALL {
+        for leaf in [1, 4] {
+            let bvh = Bvh::build(
+                &prims,
+                BvhConfig {
+                    builder,
+                    leaf,
+                    width: 2,
+                    ..BvhConfig::default()
+                },
+            );
+            let balanced = (n / leaf as usize).ilog2();
+            assert!(
+                bvh.depth() <= balanced + 1,
+                "{builder:?} leaf {leaf}: depth {} for {n} copies",
+                bvh.depth()
+            );
         }
     }
 }
@@ -309,10 +340,11 @@ fn every_builder_matches_naive_on_degenerate_inputs() {
 fn every_builder_matches_naive_on_a_soup_and_finds_hits() {
     let prims = PrimitiveSet::new(soup(3000, 0.08, 5), vec![]).unwrap();
     let rays = rays_for(&prims, 400, 2);
+    let want = naive_answers(&prims, &rays);
     for config in configs() {
         let bvh = Bvh::build(&prims, config);
         check_structure(&bvh);
-        let hits = assert_matches_naive(&format!("{config:?}"), &bvh, &rays);
+        let hits = assert_answers(&format!("{config:?}"), &bvh, &rays, &want);
         assert!(hits > 100, "{config:?}: {hits}");
     }
 }
@@ -348,11 +380,7 @@ fn deep_trees_are_walked_past_the_stack_array() {
     // Two bins peel one octave per level, the midpoint two planes: deeper than the
     // stack's array holds, for every width, so walks that push a pending node per level
     // (the ray along the planes, which meets every one) spill to the heap.
-    let cases = [
-        (BvhBuilder::Binned, 2),
-        (BvhBuilder::Midpoint, 16),
-        (BvhBuilder::Sweep, 16),
-    ];
+    let cases = [(BvhBuilder::Binned, 2), (BvhBuilder::Midpoint, 16)];
     let planes = 250;
     let prims = geometric_planes(planes);
     let along = Ray::new(Vec3::new(0.0, 0.25, 0.25), Vec3::X);
