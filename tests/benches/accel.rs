@@ -1,7 +1,8 @@
 //! Build and trace micro-benchmarks of every registered structure on a small and a large
-//! random triangle soup (`cargo bench -p raylab-accel`): `builtin:soup`, the scene
-//! `raylab bench --scene builtin:soup?n=...` measures. `raylab bench` is the tool for
-//! reported figures; these are for quick before/after comparisons while tuning.
+//! random triangle soup (`cargo bench -p raylab-tests --features tools --bench accel`):
+//! `builtin:soup`, the scene `raylab bench --scene builtin:soup?n=...` measures.
+//! `raylab bench` is the tool for reported figures; these are for quick before/after
+//! comparisons while tuning.
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use rand::{RngExt, SeedableRng};
