@@ -271,17 +271,19 @@ impl Experiment {
         }
     }
 
-    /// The same experiment shrunk for `--quick`: a tenth of the rays (at least 500) and
-    /// of the rays per pass, at most 3 repeats and 3 timing processes, sizes up to 100k,
-    /// renders at half size, the first thread count only (a `threads` experiment keeps
-    /// its first and last). Its intervals are wider for the fewer processes.
+    /// The same experiment shrunk for `--quick`: a tenth of the rays (at least 500), at
+    /// most 3 repeats and 3 timing processes, sizes up to 100k, renders at half size, the
+    /// first thread count only (a `threads` experiment keeps its first and last). Its
+    /// intervals are wider for the fewer processes. The rays per pass stay as they are:
+    /// with a tenth of them, a pass on a fast CPU lasted a few tenths of a millisecond,
+    /// and two quick runs agreed on 71–77% of their paired ratios, against 85–90% with
+    /// full passes, for a run a third longer.
     pub fn quick(&self) -> Self {
         let mut q = self.clone();
         q.image_size = self.image_size.map(|s| (s / 2).max(1));
         q.rays = (self.rays / 10).max(500).min(self.rays);
         q.repeats = self.repeats.min(3);
         q.blocks = self.blocks.min(QUICK_BLOCKS);
-        q.pass_rays = (self.pass_rays / 10).max(1);
         q.cell_seconds = self.cell_seconds.min(1.5);
         q.naive_tests = self.naive_tests / 10;
         q.sizes.retain(|&n| n <= 100_000);
@@ -524,7 +526,7 @@ pub(crate) mod tests {
         let q = e.quick();
         assert_eq!((q.rays, q.repeats, q.sizes.clone()), (2000, 3, vec![10]));
         assert_eq!((e.blocks, e.pass_rays), (5, 20_000));
-        assert_eq!((q.blocks, q.pass_rays), (3, 2000));
+        assert_eq!((q.blocks, q.pass_rays), (3, 20_000));
         let no_blocks = ok.replace("rays = 20000", "blocks = 0");
         let err = format!("{:#}", Spec::parse(&no_blocks, "f.toml").unwrap_err());
         assert!(err.contains("f.toml") && err.contains("blocks: 0"), "{err}");

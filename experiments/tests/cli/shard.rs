@@ -9,7 +9,8 @@ use std::sync::OnceLock;
 
 /// A tiny suite with structure cells, one of them shared by two experiments (scaling's
 /// n=400 soup is the scenes experiment's second cell), and pieces that time kernels and
-/// renders. `cell_seconds = 0` stops every timing at its fewest rounds.
+/// renders. `cell_seconds = 0` stops every timing at its fewest rounds, and passes of
+/// 2000 rays keep those rounds short.
 const SPEC: &str = r#"
 suite = "split"
 [[experiment]]
@@ -21,6 +22,7 @@ ray_kinds = ["random"]
 rays = 200
 repeats = 2
 cell_seconds = 0
+pass_rays = 2000
 [[experiment]]
 kind = "scenes"
 scenes = ["builtin:spheres", "builtin:soup?n=400&seed={seed}"]
@@ -29,6 +31,7 @@ ray_kinds = ["random"]
 rays = 200
 repeats = 2
 cell_seconds = 0
+pass_rays = 2000
 [[experiment]]
 kind = "sah-vs-measured"
 scenes = ["builtin:soup?n=400&seed={seed}", "builtin:soup?n=100&seed={seed}&size=4"]
@@ -37,6 +40,7 @@ ray_kinds = ["random"]
 rays = 200
 repeats = 2
 cell_seconds = 0
+pass_rays = 2000
 [[experiment]]
 kind = "kernel-precision"
 scenes = ["builtin:icosphere?level=1"]
