@@ -261,6 +261,7 @@ fn every_form_matches_naive_under_every_instruction_set_of_this_cpu() {
     scenes.push(("soup", soup));
     for (name, prims) in &scenes {
         let rays = rays_for(prims, 300, 5);
+        let want = naive_answers(prims, &rays);
         for isa in crate::simd::Isa::available() {
             let forms = [
                 (2, false, BoundKind::Aabb),
@@ -288,7 +289,7 @@ fn every_form_matches_naive_under_every_instruction_set_of_this_cpu() {
                 assert_eq!(bvh.isa(), isa);
                 assert_eq!(bvh.info().isa, Some(isa));
                 check_structure(&bvh);
-                assert_matches_naive(&format!("{name} {config:?}"), &bvh, &rays);
+                assert_answers(&format!("{name} {config:?}"), &bvh, &rays, &want);
             }
         }
     }

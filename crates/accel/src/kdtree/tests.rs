@@ -7,7 +7,9 @@ use crate::naive::Naive;
 use crate::params::ParamError;
 use crate::sah::SahNode;
 use crate::stats::{Counters, NoStats};
-use crate::testing::{assert_matches_naive, soup, spheres, unit_point};
+use crate::testing::{
+    assert_answers, assert_matches_naive, naive_answers, soup, spheres, unit_point,
+};
 use crate::verify::Answers;
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
@@ -58,11 +60,12 @@ fn rules() -> Vec<(KdSplit, KdLimits)> {
 
 /// Asserts that every rule gives the naive answers on every ray; returns the trees' infos.
 fn assert_every_rule_matches_naive(prims: &PrimitiveSet, rays: &[Ray]) -> Vec<BuildInfo> {
+    let want = naive_answers(prims, rays);
     rules()
         .into_iter()
         .map(|(rule, limits)| {
             let tree = KdTree::build(prims, rule, limits);
-            assert_matches_naive(&format!("{rule:?} {limits:?}"), &tree, rays);
+            assert_answers(&format!("{rule:?} {limits:?}"), &tree, rays, &want);
             tree.info()
         })
         .collect()

@@ -7,7 +7,10 @@ use crate::accelerator::Accelerator;
 use crate::prims::{PreparedRay, PrimitiveSet};
 use crate::stats::Counted;
 use crate::stats::{Counters, NoStats};
-use crate::testing::{assert_matches_naive, degenerate_scenes, geometric_planes, rays_for, soup};
+use crate::testing::{
+    assert_answers, assert_matches_naive, degenerate_scenes, geometric_planes, naive_answers,
+    rays_for, soup,
+};
 use ::obvhs::BvhBuildParams;
 use ::obvhs::aabb::Aabb as OAabb;
 use ::obvhs::ray::{Ray as ORay, RayHit};
@@ -24,11 +27,12 @@ fn configs() -> impl Iterator<Item = ObvhsConfig> {
 fn every_preset_matches_naive_on_degenerate_inputs() {
     for (name, prims) in degenerate_scenes() {
         let rays = rays_for(&prims, 120, 1);
+        let want = naive_answers(&prims, &rays);
         for config in configs() {
             let cw = ObvhsCwbvh::build(&prims, config).unwrap();
-            assert_matches_naive(&format!("cwbvh {name} {config:?}"), &cw, &rays);
+            assert_answers(&format!("cwbvh {name} {config:?}"), &cw, &rays, &want);
             let b2 = ObvhsBvh2::build(&prims, config).unwrap();
-            assert_matches_naive(&format!("bvh2 {name} {config:?}"), &b2, &rays);
+            assert_answers(&format!("bvh2 {name} {config:?}"), &b2, &rays, &want);
             assert_eq!(cw.info().prim_refs, prims.len() as u64, "{name} {config:?}");
             assert_eq!(b2.info().prim_refs, prims.len() as u64, "{name} {config:?}");
         }
@@ -60,12 +64,13 @@ fn every_preset_matches_naive_on_a_soup_and_on_a_deep_tree() {
     let deep = geometric_planes(100);
     for (name, prims) in [("soup", &soup), ("deep", &deep)] {
         let rays = rays_for(prims, 300, 2);
+        let want = naive_answers(prims, &rays);
         for config in configs() {
             let cw = ObvhsCwbvh::build(prims, config).unwrap();
-            let hits = assert_matches_naive(&format!("cwbvh {name} {config:?}"), &cw, &rays);
+            let hits = assert_answers(&format!("cwbvh {name} {config:?}"), &cw, &rays, &want);
             assert!(hits > 30, "{name}: {hits}");
             let b2 = ObvhsBvh2::build(prims, config).unwrap();
-            assert_matches_naive(&format!("bvh2 {name} {config:?}"), &b2, &rays);
+            assert_answers(&format!("bvh2 {name} {config:?}"), &b2, &rays, &want);
         }
     }
 }
