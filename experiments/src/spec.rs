@@ -275,9 +275,8 @@ impl Experiment {
     /// most 3 repeats and 3 timing processes, sizes up to 100k, renders at half size, the
     /// first thread count only (a `threads` experiment keeps its first and last). Its
     /// intervals are wider for the fewer processes. The rays per pass stay as they are:
-    /// with a tenth of them, a pass on a fast CPU lasted a few tenths of a millisecond,
-    /// and two quick runs agreed on 71–77% of their paired ratios, against 85–90% with
-    /// full passes, for a run a third longer.
+    /// with a tenth of them a pass on a fast CPU lasts a fraction of a millisecond, and
+    /// two quick runs then disagreed on many more of their paired ratios.
     pub fn quick(&self) -> Self {
         let mut q = self.clone();
         q.image_size = self.image_size.map(|s| (s / 2).max(1));

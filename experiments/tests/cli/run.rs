@@ -6,8 +6,8 @@ use common::{bad_input, raylab, stderr, write};
 use raylab_accel::AccelConfig;
 
 /// A tiny suite touching every experiment kind, small enough for the test profile: its
-/// timed passes trace 1000 rays, not the default 20,000, which took three quarters of
-/// this test's time.
+/// timed passes trace 1000 rays, not the default 20,000, which took most of this test's
+/// time.
 const TINY_SPEC: &str = r#"
 suite = "tiny"
 [[experiment]]
