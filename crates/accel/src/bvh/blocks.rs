@@ -46,9 +46,10 @@ impl Blocks {
                     .unwrap_or(raylab_geom::Triangle {
                         v: [raylab_geom::Vec3::ZERO; 3],
                     });
-                let stored: Vec<_> = ids.iter().map(|id| tri(id).unwrap_or(filler)).collect();
+                let stored: [_; LANES] =
+                    std::array::from_fn(|l| ids.get(l).and_then(tri).unwrap_or(filler));
                 LeafBlock {
-                    tris: TriBlock::new(&stored),
+                    tris: TriBlock::new(&stored[..ids.len()]),
                     ids: std::array::from_fn(|l| ids[l.min(ids.len() - 1)]),
                     triangles: (0..ids.len())
                         .filter(|&l| tri(&ids[l]).is_some())

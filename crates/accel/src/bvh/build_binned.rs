@@ -8,6 +8,7 @@
 use super::build::{
     BUILD_COST, PAR_SCAN, PrimInfo, SCAN_CHUNK, SliceSplitter, median_split, partition,
 };
+use glam::Vec3A;
 use raylab_geom::Aabb;
 use rayon::prelude::*;
 
@@ -28,40 +29,136 @@ impl Binned {
 /// when every centroid has the same coordinate, so no plane on the axis separates them.
 type Grid = [Option<(f32, f32)>; 3];
 
-/// The bin of centroid coordinate `c`, for bins starting at `lo` with `scale` bins per
-/// unit; the maximum lands in the last bin.
-#[inline]
-fn bin_of(c: f32, lo: f32, scale: f32, bins: usize) -> usize {
-    (((c - lo) * scale) as usize).min(bins - 1)
+/// Which bins of one axis hold a centroid, as one bit per bin (at most
+/// `BvhConfig::BINS`' 256).
+#[derive(Clone, Copy, Default)]
+struct Occupied([u64; 4]);
+
+impl Occupied {
+    #[inline]
+    fn insert(&mut self, bin: usize) {
+        self.0[bin / 64] |= 1 << (bin % 64);
+    }
+
+    /// The occupied bins, lowest first.
+    fn ascending(self) -> impl Iterator<Item = usize> {
+        self.0.into_iter().enumerate().flat_map(|(w, mut bits)| {
+            std::iter::from_fn(move || {
+                (bits != 0).then(|| {
+                    let b = bits.trailing_zeros() as usize;
+                    bits &= bits - 1;
+                    w * 64 + b
+                })
+            })
+        })
+    }
+
+    /// The occupied bins, highest first.
+    fn descending(self) -> impl Iterator<Item = usize> {
+        self.0
+            .into_iter()
+            .enumerate()
+            .rev()
+            .flat_map(|(w, mut bits)| {
+                std::iter::from_fn(move || {
+                    (bits != 0).then(|| {
+                        let b = 63 - bits.leading_zeros() as usize;
+                        bits &= !(1 << b);
+                        w * 64 + b
+                    })
+                })
+            })
+    }
 }
 
-/// Per axis and bin, how many centroids fall in it and the union of their boxes.
+/// One bin: how many centroids fall in it and the union of their primitives' boxes,
+/// held in SIMD lanes so that growing it is one min and one max.
+#[derive(Clone, Copy)]
+struct Bin {
+    min: Vec3A,
+    max: Vec3A,
+    count: u32,
+}
+
+impl Bin {
+    const EMPTY: Bin = Bin {
+        min: Vec3A::INFINITY,
+        max: Vec3A::NEG_INFINITY,
+        count: 0,
+    };
+}
+
+/// A box in SIMD lanes; empty as [`Aabb::EMPTY`] is.
+#[derive(Clone, Copy)]
+struct Lanes {
+    min: Vec3A,
+    max: Vec3A,
+}
+
+impl Lanes {
+    const EMPTY: Lanes = Lanes {
+        min: Vec3A::INFINITY,
+        max: Vec3A::NEG_INFINITY,
+    };
+
+    #[inline]
+    fn grow(&mut self, bin: &Bin) {
+        self.min = self.min.min(bin.min);
+        self.max = self.max.max(bin.max);
+    }
+
+    /// [`Aabb::surface_area`], by the same operations.
+    #[inline]
+    fn surface_area(&self) -> f32 {
+        if self.min.cmpgt(self.max).any() {
+            return 0.0;
+        }
+        let e = self.max - self.min;
+        2.0 * (e.x * e.y + e.y * e.z + e.z * e.x)
+    }
+}
+
+/// Per axis, the bins.
+///
+/// Most nodes are small (a node of 8 primitives fills at most 8 of 16 bins per axis),
+/// so the bins a fill touched are remembered: only those are emptied before the next
+/// fill, and the split search visits only those. A plane between two occupied bins
+/// parts the primitives as the plane after the lower one does, at the same cost, and
+/// the search keeps the lowest of equal costs, so skipping the empty bins changes no
+/// split.
 struct Bins {
-    counts: [Vec<u32>; 3],
-    boxes: [Vec<Aabb>; 3],
+    bins: [Vec<Bin>; 3],
+    occupied: [Occupied; 3],
 }
 
 impl Bins {
     fn new(bins: usize) -> Self {
         Self {
-            counts: std::array::from_fn(|_| vec![0; bins]),
-            boxes: std::array::from_fn(|_| vec![Aabb::EMPTY; bins]),
+            bins: std::array::from_fn(|_| vec![Bin::EMPTY; bins]),
+            occupied: Default::default(),
         }
     }
 
-    /// Empties every bin, then counts `items` in.
-    fn fill(&mut self, items: &[PrimInfo], grid: &Grid) {
-        for axis in 0..3 {
-            self.counts[axis].fill(0);
-            self.boxes[axis].fill(Aabb::EMPTY);
+    /// Empties every bin, then counts `items` in: on each axis, bin
+    /// `⌊(centroid − lo)·scale⌋`, the maximum centroid landing in the last bin, computed
+    /// for the three axes at once.
+    fn fill(&mut self, items: &[PrimInfo], lo: Vec3A, scale: Vec3A) {
+        for (bins, occupied) in self.bins.iter_mut().zip(&mut self.occupied) {
+            for b in std::mem::take(occupied).ascending() {
+                bins[b] = Bin::EMPTY;
+            }
         }
+        let last = self.bins[0].len() - 1;
         for p in items {
-            for (axis, g) in grid.iter().enumerate() {
-                if let Some((lo, scale)) = *g {
-                    let b = bin_of(p.centroid[axis], lo, scale, self.counts[axis].len());
-                    self.counts[axis][b] += 1;
-                    self.boxes[axis][b] = self.boxes[axis][b].union(p.bounds);
-                }
+            let (min, max) = (Vec3A::from(p.bounds.min), Vec3A::from(p.bounds.max));
+            let at = (Vec3A::from(p.centroid) - lo) * scale;
+            for axis in 0..3 {
+                let b = (at[axis] as usize).min(last);
+                let bin = &mut self.bins[axis][b];
+                bin.count += 1;
+                bin.min = bin.min.min(min);
+                bin.max = bin.max.max(max);
+                self.occupied[axis].insert(b);
             }
         }
     }
@@ -69,11 +166,12 @@ impl Bins {
     /// Adds `other`'s primitives, whose boxes are merged after this one's.
     fn merge(&mut self, other: &Bins) {
         for axis in 0..3 {
-            for (c, o) in self.counts[axis].iter_mut().zip(&other.counts[axis]) {
-                *c += o;
-            }
-            for (b, o) in self.boxes[axis].iter_mut().zip(&other.boxes[axis]) {
-                *b = b.union(*o);
+            for b in other.occupied[axis].ascending() {
+                let (bin, o) = (&mut self.bins[axis][b], &other.bins[axis][b]);
+                bin.count += o.count;
+                bin.min = bin.min.min(o.min);
+                bin.max = bin.max.max(o.max);
+                self.occupied[axis].insert(b);
             }
         }
     }
@@ -116,16 +214,19 @@ impl SliceSplitter for Binned {
             bins: own,
             right_area,
         } = scratch;
+        // An axis without bins is filled into bin 0 and never searched.
+        let lo = Vec3A::from_array(grid.map(|g| g.map_or(0.0, |(lo, _)| lo)));
+        let scale = Vec3A::from_array(grid.map(|g| g.map_or(0.0, |(_, scale)| scale)));
         let merged;
         let binned = if n < PAR_SCAN {
-            own.fill(items, &grid);
+            own.fill(items, lo, scale);
             &*own
         } else {
             let chunks: Vec<Bins> = items
                 .par_chunks(SCAN_CHUNK)
                 .map(|chunk| {
                     let mut b = Bins::new(bins);
-                    b.fill(chunk, &grid);
+                    b.fill(chunk, lo, scale);
                     b
                 })
                 .collect();
@@ -142,26 +243,28 @@ impl SliceSplitter for Binned {
         let node_area = bounds.surface_area();
         let mut best: Option<(f32, usize, usize)> = None;
         for axis in (0..3).filter(|&a| grid[a].is_some()) {
-            let (counts, boxes) = (&binned.counts[axis], &binned.boxes[axis]);
-            let mut grow = Aabb::EMPTY;
-            for b in (1..bins).rev() {
-                grow = grow.union(boxes[b]);
+            let (bin, occupied) = (&binned.bins[axis], binned.occupied[axis]);
+            let mut grow = Lanes::EMPTY;
+            for b in occupied.descending() {
+                grow.grow(&bin[b]);
                 right_area[b] = grow.surface_area();
             }
-            let (mut left_box, mut left_count) = (Aabb::EMPTY, 0u32);
+            let (mut left_box, mut left_count) = (Lanes::EMPTY, 0u32);
             let mut right_count = n as u32;
-            // Split after bin `b`: bins 0..=b go left.
-            for b in 0..bins - 1 {
-                left_box = left_box.union(boxes[b]);
-                left_count += counts[b];
-                right_count -= counts[b];
-                if left_count == 0 || right_count == 0 {
-                    continue;
-                }
+            // Split after occupied bin `b`: bins 0..=b go left, and the next occupied
+            // bin starts the right side.
+            let mut bins_left = occupied.ascending().peekable();
+            while let Some(b) = bins_left.next() {
+                let Some(&next) = bins_left.peek() else {
+                    break;
+                };
+                left_box.grow(&bin[b]);
+                left_count += bin[b].count;
+                right_count -= bin[b].count;
                 let cost = BUILD_COST.traversal as f32 * node_area
                     + BUILD_COST.intersection as f32
                         * (left_count as f32 * left_box.surface_area()
-                            + right_count as f32 * right_area[b + 1]);
+                            + right_count as f32 * right_area[next]);
                 if best.is_none_or(|(c, _, _)| cost < c) {
                     best = Some((cost, axis, b));
                 }
@@ -172,7 +275,12 @@ impl SliceSplitter for Binned {
             Some((cost, _, _)) if n <= self.leaf && leaf_cost <= cost => None,
             Some((_, axis, b)) => {
                 let (lo, scale) = grid[axis].expect("the best split is on a binned axis");
-                let mid = partition(items, |p| bin_of(p.centroid[axis], lo, scale, bins) <= b);
+                // The primitives of bins 0..=b, without the saturating conversion of
+                // `fill`: `(c - lo) * scale` is never negative, so its floor is at most
+                // `b` exactly when it lies below `b + 1`; and `b` is below the last
+                // bin, so the clamp into it does not matter.
+                let end = (b + 1) as f32;
+                let mid = partition(items, |p| (p.centroid[axis] - lo) * scale < end);
                 Some((axis as u8, mid))
             }
             // Every centroid at one point: no plane separates them. Small enough, it is
@@ -183,5 +291,118 @@ impl SliceSplitter for Binned {
                 Some((axis as u8, median_split(items, axis)))
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bvh::build::bounds_of;
+    use rand::{RngExt, SeedableRng};
+    use raylab_geom::Vec3;
+
+    /// The split the binned rule is defined to make, searched the plain way: every
+    /// boundary of every binned axis, each side's primitives gathered by their bin, the
+    /// first of equal costs kept.
+    fn reference(items: &[PrimInfo], bins: usize) -> Option<(f32, usize, Vec<u32>)> {
+        let (bounds, centroids) = bounds_of(items);
+        let node_area = bounds.surface_area();
+        let mut best: Option<(f32, usize, Vec<u32>)> = None;
+        for axis in 0..3 {
+            let lo = centroids.min[axis];
+            let extent = centroids.max[axis] - lo;
+            if !(extent > 0.0) {
+                continue;
+            }
+            let scale = bins as f32 / extent;
+            let bin = |p: &PrimInfo| (((p.centroid[axis] - lo) * scale) as usize).min(bins - 1);
+            for b in 0..bins - 1 {
+                let (left, right): (Vec<PrimInfo>, Vec<PrimInfo>) =
+                    items.iter().partition(|p| bin(p) <= b);
+                if left.is_empty() || right.is_empty() {
+                    continue;
+                }
+                let area = |side: &[PrimInfo]| bounds_of(side).0.surface_area();
+                let cost = BUILD_COST.traversal as f32 * node_area
+                    + BUILD_COST.intersection as f32
+                        * (left.len() as f32 * area(&left) + right.len() as f32 * area(&right));
+                if best.as_ref().is_none_or(|(c, _, _)| cost < *c) {
+                    let mut ids: Vec<u32> = left.iter().map(|p| p.id).collect();
+                    ids.sort_unstable();
+                    best = Some((cost, axis, ids));
+                }
+            }
+        }
+        best
+    }
+
+    /// Skipping the empty bins, binning three axes in one pass and partitioning by a
+    /// comparison instead of the bin index choose exactly the reference's split: the
+    /// same axis and the same primitives on the left, on nodes small and large, with
+    /// centroids spread, clustered and shared, and bin counts from 2 to the 256 allowed.
+    #[test]
+    fn the_split_is_the_plain_search_over_every_bin() {
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(21);
+        let mut compared = 0;
+        for case in 0..600 {
+            let n = [2, 3, 5, 8, 13, 40, 300][case % 7];
+            let bins = [2, 5, 16, 64, 100, 256][case % 6];
+            // Centroids spread, on a few shared positions, or on whole numbers from 0 to
+            // `bins` with both ends taken: then one bin is one unit, and every centroid
+            // lies exactly on the lower boundary of its bin.
+            let layout = case % 4;
+            let coord = |rng: &mut rand_pcg::Pcg64Mcg, id: u32| -> f32 {
+                match layout {
+                    0 => rng.random_range(-10.0..10.0),
+                    1 => rng.random_range(0..3) as f32 * 0.25,
+                    2 => rng.random_range(0..1000) as f32 * 0.25,
+                    _ => match id {
+                        0 => 0.0,
+                        1 => bins as f32,
+                        _ => rng.random_range(0..=bins) as f32,
+                    },
+                }
+            };
+            let items: Vec<PrimInfo> = (0..n as u32)
+                .map(|id| {
+                    let c = Vec3::new(
+                        coord(&mut rng, id),
+                        coord(&mut rng, id),
+                        coord(&mut rng, id),
+                    );
+                    // Half-extents of a quarter or a half keep the centroid exactly `c`.
+                    let h = Vec3::new(
+                        rng.random_range(1..3) as f32 * 0.25,
+                        rng.random_range(1..3) as f32 * 0.25,
+                        rng.random_range(1..3) as f32 * 0.25,
+                    );
+                    let bounds = Aabb::new(c - h, c + h);
+                    PrimInfo {
+                        bounds,
+                        centroid: bounds.center(),
+                        id,
+                    }
+                })
+                .collect();
+            let want = reference(&items, bins);
+            let rule = Binned::new(bins, 1);
+            let mut got = items.clone();
+            let (bounds, centroids) = bounds_of(&got);
+            let split = rule.split(&mut got, &bounds, &centroids, &mut rule.scratch());
+            match (want, split) {
+                (Some((_, axis, left)), Some((got_axis, mid))) => {
+                    let mut ids: Vec<u32> = got[..mid].iter().map(|p| p.id).collect();
+                    ids.sort_unstable();
+                    assert_eq!((got_axis as usize, ids), (axis, left), "case {case}");
+                    compared += 1;
+                }
+                (None, _) => assert!(
+                    items.iter().all(|p| p.centroid == items[0].centroid),
+                    "case {case}: no binned split, yet the centroids differ"
+                ),
+                (Some(_), None) => panic!("case {case}: the reference splits, the rule does not"),
+            }
+        }
+        assert!(compared > 500, "{compared} splits compared");
     }
 }

@@ -111,13 +111,19 @@ pub struct Wide<const W: usize> {
 
 /// The children a wide node made from binary node `b` gets: its two children, with the
 /// largest interior one opened while fewer than `W`.
-fn gather<const W: usize>(tree: &BuildTree, b: u32) -> Vec<u32> {
-    let mut lanes = match tree.nodes[b as usize] {
-        BuildNode::Interior { left, right, .. } => vec![left, right],
-        BuildNode::Leaf { .. } => return vec![b],
-    };
-    while lanes.len() < W {
-        let widest = lanes
+/// In an array, so that the collapse allocates nothing per node.
+fn gather<const W: usize>(tree: &BuildTree, b: u32) -> ([u32; W], usize) {
+    let mut lanes = [0; W];
+    match tree.nodes[b as usize] {
+        BuildNode::Interior { left, right, .. } => [lanes[0], lanes[1]] = [left, right],
+        BuildNode::Leaf { .. } => {
+            lanes[0] = b;
+            return (lanes, 1);
+        }
+    }
+    let mut len = 2;
+    while len < W {
+        let widest = lanes[..len]
             .iter()
             .enumerate()
             .filter_map(|(i, &n)| match tree.nodes[n as usize] {
@@ -133,10 +139,11 @@ fn gather<const W: usize>(tree: &BuildTree, b: u32) -> Vec<u32> {
         let Some((i, _, left, right)) = widest else {
             break;
         };
-        lanes[i] = left;
-        lanes.insert(i + 1, right);
+        lanes.copy_within(i + 1..len, i + 2);
+        [lanes[i], lanes[i + 1]] = [left, right];
+        len += 1;
     }
-    lanes
+    (lanes, len)
 }
 
 /// Collapses `tree` into `W`-wide nodes.
@@ -157,7 +164,8 @@ pub fn collapse<const W: usize>(tree: &BuildTree) -> Wide<W> {
     let mut work = vec![(0u32, 0usize, 1u32)];
     while let Some((b, here, d)) = work.pop() {
         depth = depth.max(d);
-        let lanes = gather::<W>(tree, b);
+        let (lanes, len) = gather::<W>(tree, b);
+        let lanes = &lanes[..len];
         let mut node = WideNode::EMPTY;
         node.children.len = lanes.len() as u8;
         // Interior lanes get consecutive slots, so siblings are neighbours in memory.
