@@ -11,6 +11,7 @@
 
 use crate::prims::PrimitiveSet;
 use raylab_geom::block::{LANES, TriBlock};
+use rayon::prelude::*;
 
 /// Four positions of the leaves' id list: their triangles and ids.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -29,11 +30,13 @@ pub struct Blocks {
 }
 
 impl Blocks {
-    /// The blocks of `prim_ids`, in its order.
+    /// The blocks of `prim_ids`, in its order, made on the caller's rayon pool.
     pub fn new(prim_ids: &[u32], prims: &PrimitiveSet) -> Self {
         let triangles = prims.triangles();
+        // Each block is made from its own ids alone, so making them on the caller's pool
+        // gives the same blocks in the same order.
         let blocks = prim_ids
-            .chunks(LANES)
+            .par_chunks(LANES)
             .map(|ids| {
                 let tri = |&id: &u32| triangles.get(id as usize).copied();
                 // A sphere's lane holds a triangle of the block (or of the scene) that its
