@@ -100,14 +100,20 @@ impl Builder<'_> {
                 }
             }
         }
-        // A split after which one non-empty child still holds every primitive only shrinks
-        // cells (around coincident primitives, a shared vertex, or the line where two
-        // triangles cross, no plane ever separates them). Allow a few on a path, as pbrt-v3
-        // does for splits that do not pay, so that such places cannot grow the tree
-        // exponentially; cutting off empty space is not counted.
+        // A split after which one child still holds every primitive only shrinks cells
+        // (around coincident primitives, a shared vertex, or the line where two
+        // triangles cross, no plane ever separates them). Allow a few on a path, as
+        // pbrt-v3 does for splits that do not pay, so that such places cannot grow the
+        // tree exponentially. Cutting off empty space is not counted, nor cutting off a
+        // sixteenth of the primitives or fewer: a ground far larger than the objects on
+        // it straddles every midpoint plane across it, and the first planes cut away
+        // nothing but ground; counted, three of them made one leaf of every sphere of
+        // `balls`. The sixteenth leaves every tree of the coincident-face lattice in the
+        // tests as it was.
         let n = items.len();
         let kept_all = below.len().max(above.len()) == n;
-        let bad_refines = bad_refines + u32::from(kept_all && below.len().min(above.len()) > 0);
+        let bad_refines =
+            bad_refines + u32::from(kept_all && 16 * below.len().min(above.len()) > n);
         if bad_refines >= MAX_BAD_REFINES {
             return leaf(out, &items, depth);
         }

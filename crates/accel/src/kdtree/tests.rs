@@ -645,13 +645,16 @@ fn fingerprinted_scenes() -> [(&'static str, PrimitiveSet); 2] {
 /// builds of commit b902921 (before any build change): its failure message prints every
 /// actual fingerprint in the form of `WANT`, which was pasted in. A change that is meant
 /// to change trees updates them the same way, and says so: the SAH's planes in a cell's
-/// face, which cut planar primitives off into flat cells, changed the lattice's SAH trees.
+/// face, which cut planar primitives off into flat cells, changed the lattice's SAH trees;
+/// counting a midpoint or median split that keeps every primitive in one child as a bad
+/// refine only when the other child holds more than a sixteenth of them changed the
+/// soup's midpoint trees.
 #[test]
 fn trees_keep_their_exact_layout() {
     #[rustfmt::skip]
     const WANT: [(&str, usize, usize, usize, u64); 14] = [
-        ("soup", 0, 47541, 72585, 0xcf8fc1aee0950a15),
-        ("soup", 1, 255729, 75506, 0x75dc9af7f68832aa),
+        ("soup", 0, 47553, 72598, 0x0a814257e152ec28),
+        ("soup", 1, 257003, 75678, 0x9806caef44e07d99),
         ("soup", 2, 57653, 101969, 0x239050a3c833b0ce),
         ("soup", 3, 403803, 264913, 0x3f8b3837f733a205),
         ("soup", 4, 30675, 36056, 0x8b2dc96842030a45),
@@ -767,4 +770,47 @@ fn a_ray_from_a_split_plane_walks_only_the_side_it_moves_into() {
             })
             .collect::<Vec<_>>(),
     );
+}
+
+/// A ground far larger than the objects on it straddles every midpoint plane across it:
+/// the first planes only cut away ground, and each keeps every primitive on the objects'
+/// side. Counted as splits that do not pay, three of them ended the midpoint build of
+/// `builtin:balls` at its root, one leaf of every sphere. Here 500 triangles in a unit
+/// cube stand on two triangles 16 units across, and every rule splits them into small
+/// leaves (and still answers as naive does).
+#[test]
+fn a_vast_ground_does_not_stop_the_build() {
+    let mut rng = Pcg64Mcg::seed_from_u64(77);
+    let mut tris: Vec<Triangle> = (0..500)
+        .map(|_| {
+            let p = unit_point(&mut rng);
+            Triangle::new(p, p + Vec3::X * 0.02, p + Vec3::Y * 0.02)
+        })
+        .collect();
+    let g = 8.0;
+    tris.push(Triangle::new(
+        Vec3::new(-g, -0.5, -g),
+        Vec3::new(g, -0.5, -g),
+        Vec3::new(g, -0.5, g),
+    ));
+    tris.push(Triangle::new(
+        Vec3::new(-g, -0.5, -g),
+        Vec3::new(g, -0.5, g),
+        Vec3::new(-g, -0.5, g),
+    ));
+    let prims = PrimitiveSet::new(tris, vec![]).unwrap();
+    let cluster = Aabb::new(Vec3::splat(-0.5), Vec3::splat(1.5));
+    let rays = random_rays(&mut rng, &cluster, 300);
+    assert_every_rule_matches_naive(&prims, &rays);
+    for (rule, limits) in rules() {
+        let tree = KdTree::build(&prims, rule, limits);
+        let largest = tree
+            .nodes()
+            .iter()
+            .filter(|n| n.is_leaf())
+            .map(|n| n.leaf_prims(&tree.ids).len())
+            .max()
+            .unwrap();
+        assert!(largest <= 40, "{rule:?} {limits:?}: a leaf of {largest}");
+    }
 }
