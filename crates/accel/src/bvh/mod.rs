@@ -378,6 +378,14 @@ impl<'p> Bvh<'p> {
                 )
             })?,
         };
+        if config.builder == BvhBuilder::Binned && !BvhConfig::BINS.contains(&config.bins) {
+            return Err(format!(
+                "bins={}: not in {}..={}",
+                config.bins,
+                BvhConfig::BINS.start(),
+                BvhConfig::BINS.end()
+            ));
+        }
         if config.width != 2 && config.bounds != BoundKind::Aabb {
             return Err(format!(
                 "bounds={}: oriented boxes and 14-DOPs are binary nodes (width=2), not width={}",

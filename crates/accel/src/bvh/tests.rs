@@ -828,3 +828,29 @@ fn other_bounds_are_binary_only_and_do_not_refit() {
     assert!(e.contains("bounds=aabb"), "{e}");
     assert!(bounded(&prims, BoundKind::Aabb).refitted(&prims).is_ok());
 }
+
+/// The binned builder's bins are a bit set of 256 (and a split needs two), so a
+/// configuration built in code outside 2..=256 is refused with the reason, not a panic;
+/// the other builders ignore `bins`.
+#[test]
+fn bins_outside_their_range_are_refused() {
+    let prims = PrimitiveSet::new(soup(50, 0.1, 1), vec![]).unwrap();
+    let with = |builder, bins| {
+        Bvh::try_build(
+            &prims,
+            BvhConfig {
+                builder,
+                bins,
+                ..BvhConfig::default()
+            },
+        )
+    };
+    for bins in [0, 1, 257, 10_000] {
+        let e = with(BvhBuilder::Binned, bins).unwrap_err();
+        assert_eq!(e, format!("bins={bins}: not in 2..=256"));
+        assert!(with(BvhBuilder::Median, bins).is_ok());
+    }
+    for bins in [2, 256] {
+        assert!(with(BvhBuilder::Binned, bins).is_ok());
+    }
+}
