@@ -71,24 +71,8 @@ impl Occupied {
     }
 }
 
-/// One bin: how many centroids fall in it and the union of their primitives' boxes,
-/// held in SIMD lanes so that growing it is one min and one max.
-#[derive(Clone, Copy)]
-struct Bin {
-    min: Vec3A,
-    max: Vec3A,
-    count: u32,
-}
-
-impl Bin {
-    const EMPTY: Bin = Bin {
-        min: Vec3A::INFINITY,
-        max: Vec3A::NEG_INFINITY,
-        count: 0,
-    };
-}
-
-/// A box in SIMD lanes; empty as [`Aabb::EMPTY`] is.
+/// A box in SIMD lanes, so that growing it is one min and one max; empty as
+/// [`Aabb::EMPTY`] is.
 #[derive(Clone, Copy)]
 struct Lanes {
     min: Vec3A,
@@ -102,9 +86,9 @@ impl Lanes {
     };
 
     #[inline]
-    fn grow(&mut self, bin: &Bin) {
-        self.min = self.min.min(bin.min);
-        self.max = self.max.max(bin.max);
+    fn grow(&mut self, other: Lanes) {
+        self.min = self.min.min(other.min);
+        self.max = self.max.max(other.max);
     }
 
     /// [`Aabb::surface_area`], by the same operations.
@@ -116,6 +100,20 @@ impl Lanes {
         let e = self.max - self.min;
         2.0 * (e.x * e.y + e.y * e.z + e.z * e.x)
     }
+}
+
+/// One bin: how many centroids fall in it and the union of their primitives' boxes.
+#[derive(Clone, Copy)]
+struct Bin {
+    bounds: Lanes,
+    count: u32,
+}
+
+impl Bin {
+    const EMPTY: Bin = Bin {
+        bounds: Lanes::EMPTY,
+        count: 0,
+    };
 }
 
 /// Per axis, the bins.
@@ -150,14 +148,16 @@ impl Bins {
         }
         let last = self.bins[0].len() - 1;
         for p in items {
-            let (min, max) = (Vec3A::from(p.bounds.min), Vec3A::from(p.bounds.max));
+            let bounds = Lanes {
+                min: p.bounds.min.into(),
+                max: p.bounds.max.into(),
+            };
             let at = (Vec3A::from(p.centroid) - lo) * scale;
             for axis in 0..3 {
                 let b = (at[axis] as usize).min(last);
                 let bin = &mut self.bins[axis][b];
                 bin.count += 1;
-                bin.min = bin.min.min(min);
-                bin.max = bin.max.max(max);
+                bin.bounds.grow(bounds);
                 self.occupied[axis].insert(b);
             }
         }
@@ -169,8 +169,7 @@ impl Bins {
             for b in other.occupied[axis].ascending() {
                 let (bin, o) = (&mut self.bins[axis][b], &other.bins[axis][b]);
                 bin.count += o.count;
-                bin.min = bin.min.min(o.min);
-                bin.max = bin.max.max(o.max);
+                bin.bounds.grow(o.bounds);
                 self.occupied[axis].insert(b);
             }
         }
@@ -246,7 +245,7 @@ impl SliceSplitter for Binned {
             let (bin, occupied) = (&binned.bins[axis], binned.occupied[axis]);
             let mut grow = Lanes::EMPTY;
             for b in occupied.descending() {
-                grow.grow(&bin[b]);
+                grow.grow(bin[b].bounds);
                 right_area[b] = grow.surface_area();
             }
             let (mut left_box, mut left_count) = (Lanes::EMPTY, 0u32);
@@ -258,7 +257,7 @@ impl SliceSplitter for Binned {
                 let Some(&next) = bins_left.peek() else {
                     break;
                 };
-                left_box.grow(&bin[b]);
+                left_box.grow(bin[b].bounds);
                 left_count += bin[b].count;
                 right_count -= bin[b].count;
                 let cost = BUILD_COST.traversal as f32 * node_area
