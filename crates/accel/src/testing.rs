@@ -69,6 +69,26 @@ pub fn degenerate_scenes() -> Vec<(&'static str, PrimitiveSet)> {
         ),
         ("flat", set(flat, vec![])),
         ("10k copies of one triangle", set(vec![tri; 10_000], vec![])),
+        // Triangles a few subnormals wide and apart beside one of unit size: the
+        // centroids of a node holding only the small ones are too close together to bin
+        // by dividing by their extent.
+        (
+            "subnormal triangles",
+            set(
+                (0..16)
+                    .map(|k| {
+                        let x = k as f32 * 1e-39;
+                        Triangle::new(
+                            Vec3::new(x, 0.0, 0.0),
+                            Vec3::new(x, 1e-39, 0.0),
+                            Vec3::new(x, 0.0, 1e-39),
+                        )
+                    })
+                    .chain([tri])
+                    .collect(),
+                vec![],
+            ),
+        ),
     ]
 }
 

@@ -136,6 +136,17 @@ pub fn degenerate_scenes(budget: Budget) -> Vec<Row> {
             c + unit(&mut rng) * 1e-3,
         ));
     }
+    // Within 1e-38 of the origin, so that the centroids of a node holding only these
+    // lie too close together to bin by dividing by their extent.
+    let mut subnormal = vec![tri];
+    for _ in 0..200 {
+        let c = Vec3::new(rng.random(), rng.random(), rng.random()) * 1e-38;
+        subnormal.push(Triangle::new(
+            c,
+            c + unit(&mut rng) * 1e-39,
+            c + unit(&mut rng) * 1e-39,
+        ));
+    }
     let copies = budget.pick(5000, 100_000);
     let scenes: Vec<(&str, Vec<Triangle>, Vec<Sphere>, usize)> = vec![
         ("empty", vec![], vec![], 200),
@@ -152,6 +163,7 @@ pub fn degenerate_scenes(budget: Budget) -> Vec<Row> {
         ("copies", vec![tri; copies], vec![], budget.pick(30, 32)),
         ("flat", flat, vec![], budget.pick(500, 2000)),
         ("huge-among-tiny", huge, vec![], budget.pick(500, 2000)),
+        ("subnormal", subnormal, vec![], 500),
     ];
     let mut out = Vec::new();
     for (name, tris, spheres, n) in scenes {

@@ -204,10 +204,15 @@ impl SliceSplitter for Binned {
             return None;
         }
         let bins = self.bins;
+        // Centroids within about 2^-124 of each other (tiny coordinates) make
+        // `bins / extent` overflow. An infinite scale would bin the lowest centroid at
+        // `0 · ∞`, NaN, which the fill counts in bin 0 and the partition sends right: a
+        // split with an empty side, chosen again for the same primitives forever. The
+        // largest finite scale keeps every product finite, so fill and partition agree.
         let grid: Grid = std::array::from_fn(|axis| {
             let lo = centroids.min[axis];
             let extent = centroids.max[axis] - lo;
-            (extent > 0.0).then(|| (lo, bins as f32 / extent))
+            (extent > 0.0).then(|| (lo, (bins as f32 / extent).min(f32::MAX)))
         });
         let Scratch {
             bins: own,
@@ -403,5 +408,35 @@ mod tests {
             }
         }
         assert!(compared > 500, "{compared} splits compared");
+    }
+
+    /// Centroids a few subnormals apart, where `bins / extent` overflows: the split still
+    /// leaves primitives on both sides, and it separates the lowest centroid from the
+    /// highest as far as the bins can tell them apart.
+    #[test]
+    fn centroids_too_close_to_bin_still_split_both_ways() {
+        for (spacing, bins) in [(1e-39, 16), (1e-40, 16), (1e-45, 256), (1e-39, 2)] {
+            let items: Vec<PrimInfo> = (0..16u32)
+                .map(|id| {
+                    let c = Vec3::new(id as f32 * spacing, 0.0, 0.0);
+                    PrimInfo {
+                        bounds: Aabb::new(c, c),
+                        centroid: c,
+                        id,
+                    }
+                })
+                .collect();
+            let (_, centroids) = bounds_of(&items);
+            assert!(centroids.max.x > 0.0, "{spacing}: the centroids differ");
+            let rule = Binned::new(bins, 1);
+            let mut got = items.clone();
+            let (bounds, centroids) = bounds_of(&got);
+            if let Some((_, mid)) = rule.split(&mut got, &bounds, &centroids, &mut rule.scratch()) {
+                assert!(
+                    0 < mid && mid < got.len(),
+                    "{spacing} {bins}: split at {mid}"
+                );
+            }
+        }
     }
 }
