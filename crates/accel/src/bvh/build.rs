@@ -42,8 +42,11 @@ pub struct PrimInfo {
 /// The build form: an arena of nodes and the primitive order the leaves index.
 #[derive(Clone, Debug, Default)]
 pub struct BuildTree {
-    /// Nodes; the root is at 0 when there is any.
+    /// Nodes; the root is at 0 when there is any. The parallel builds leave slots that
+    /// no link reaches (see [`subtree`]), holding empty leaves.
     pub nodes: Vec<BuildNode>,
+    /// How many nodes the tree has, the slots no link reaches aside.
+    pub len: usize,
     /// Primitive ids in leaf order: a leaf holds `prim_ids[first..first + count]`.
     pub prim_ids: Vec<u32>,
 }
@@ -94,9 +97,11 @@ pub trait SliceSplitter: Sync {
 
 /// The two children of a node are built at once (`rayon::join`) only when each holds at
 /// least this many primitives: a smaller subtree does not repay handing it to another
-/// thread. A constant rather than anything derived from the pool, so that where the tree
-/// is cut into separately built subtrees, and so the arena, is the same on any pool.
-pub const PAR_SUBTREE: usize = 4096;
+/// thread. Since a subtree built apart is written straight into its own slots, a join
+/// costs only its scratch, and a threshold this low lets a scene of a few thousand
+/// primitives (the teapot) build on two threads too. A constant, never derived from the
+/// pool, though where the joins fall no longer changes the arena either.
+pub const PAR_SUBTREE: usize = 1024;
 
 /// Joins nested deeper than this build their children serially. Each nested join holds
 /// a frame on some thread's stack: balanced splits nest only about log2(n /
@@ -164,61 +169,75 @@ const PLACEHOLDER: BuildNode = BuildNode::Leaf {
 
 /// Builds with `rule` over `infos` on the caller's rayon pool.
 pub fn build_parallel<R: SliceSplitter>(rule: &R, mut infos: Vec<PrimInfo>) -> BuildTree {
-    let nodes = if infos.is_empty() {
-        Vec::new()
+    // A tree over n primitives has at most 2n - 1 nodes, one leaf per primitive.
+    let mut nodes = Vec::new();
+    nodes.par_extend(rayon::iter::repeat_n(
+        PLACEHOLDER,
+        (2 * infos.len()).saturating_sub(1),
+    ));
+    let leaves = if infos.is_empty() {
+        0
     } else {
-        subtree(rule, &mut infos, 0, 0)
+        subtree(rule, &mut infos, &mut nodes, 0, 0, 0)
     };
     BuildTree {
         nodes,
+        len: (2 * leaves).saturating_sub(1),
         prim_ids: infos.iter().map(|p| p.id).collect(),
     }
 }
 
 /// Builds the subtree over `items`, positions `start..start + items.len()` of the
-/// primitive order, numbering its nodes from its root at 0, inside `joins` nested joins.
+/// primitive order, into `slots`, arena positions `base..base + slots.len()`, inside
+/// `joins` nested joins; returns its leaves.
 ///
-/// Depth first on an explicit work list, as [`top_down`], except at a node whose two
-/// children both hold at least [`PAR_SUBTREE`] primitives: those are built by
-/// `rayon::join`, each into a node list of its own, appended after the nodes so far,
-/// left then right. Which nodes those are depends on the tree alone, and so does the
-/// arena.
+/// A node over m primitives owns 2m - 1 slots, as many as a tree over them could need:
+/// its own first, then its left child's over `mid` primitives, then its right child's.
+/// Where every node goes thus follows from the split positions alone, and the two
+/// children of a node whose children both hold at least [`PAR_SUBTREE`] primitives are
+/// built by `rayon::join` straight into their own slots, with nothing copied after; the
+/// slots of a leaf over several primitives beyond its first are never reached. Below
+/// that, depth first on an explicit work list, so that a degenerate tree cannot overflow
+/// the stack.
 fn subtree<R: SliceSplitter>(
     rule: &R,
     items: &mut [PrimInfo],
+    slots: &mut [BuildNode],
+    base: usize,
     start: usize,
     joins: u32,
-) -> Vec<BuildNode> {
+) -> usize {
     let mut scratch = rule.scratch();
-    let mut nodes = vec![PLACEHOLDER];
-    let mut work = vec![(0usize, start, items)];
-    while let Some((slot, start, items)) = work.pop() {
+    let mut leaves = 0;
+    let mut work = vec![(slots, base, start, items)];
+    while let Some((slots, base, start, items)) = work.pop() {
+        debug_assert_eq!(slots.len(), 2 * items.len() - 1);
         let (bounds, centroids) = node_bounds(items);
-        nodes[slot] = match rule.split(items, &bounds, &centroids, &mut scratch) {
-            None => BuildNode::Leaf {
-                bounds,
-                first: start as u32,
-                count: items.len() as u32,
-            },
+        let (here, below) = slots.split_first_mut().expect("a node has a slot");
+        *here = match rule.split(items, &bounds, &centroids, &mut scratch) {
+            None => {
+                leaves += 1;
+                BuildNode::Leaf {
+                    bounds,
+                    first: start as u32,
+                    count: items.len() as u32,
+                }
+            }
             Some((axis, mid)) => {
                 debug_assert!(0 < mid && mid < items.len());
                 let (low, high) = items.split_at_mut(mid);
-                let (left, right) = if joins < MAX_JOIN_DEPTH
-                    && low.len() >= PAR_SUBTREE
-                    && high.len() >= PAR_SUBTREE
-                {
-                    let (low, high) = rayon::join(
-                        || subtree(rule, low, start, joins + 1),
-                        || subtree(rule, high, start + mid, joins + 1),
+                let (low_slots, high_slots) = below.split_at_mut(2 * mid - 1);
+                let (left, right) = (base + 1, base + 2 * mid);
+                if joins < MAX_JOIN_DEPTH && low.len() >= PAR_SUBTREE && high.len() >= PAR_SUBTREE {
+                    let (l, r) = rayon::join(
+                        || subtree(rule, low, low_slots, left, start, joins + 1),
+                        || subtree(rule, high, high_slots, right, start + mid, joins + 1),
                     );
-                    (append(&mut nodes, low), append(&mut nodes, high))
+                    leaves += l + r;
                 } else {
-                    let left = nodes.len();
-                    nodes.extend([PLACEHOLDER; 2]);
-                    work.push((left + 1, start + mid, high));
-                    work.push((left, start, low));
-                    (left, left + 1)
-                };
+                    work.push((high_slots, right, start + mid, high));
+                    work.push((low_slots, left, start, low));
+                }
                 BuildNode::Interior {
                     bounds,
                     axis,
@@ -228,29 +247,7 @@ fn subtree<R: SliceSplitter>(
             }
         };
     }
-    nodes
-}
-
-/// Appends `sub`, a subtree numbered from its root at 0, to `nodes`; returns where its
-/// root went.
-fn append(nodes: &mut Vec<BuildNode>, sub: Vec<BuildNode>) -> usize {
-    let base = nodes.len();
-    let shift = base as u32;
-    nodes.extend(sub.into_iter().map(|node| match node {
-        BuildNode::Interior {
-            bounds,
-            axis,
-            left,
-            right,
-        } => BuildNode::Interior {
-            bounds,
-            axis,
-            left: left + shift,
-            right: right + shift,
-        },
-        leaf => leaf,
-    }));
-    base
+    leaves
 }
 
 /// Runs `splitter` from the root down, depth first, on an explicit work list, on the
@@ -286,6 +283,7 @@ pub fn top_down<S: Splitter>(mut splitter: S) -> BuildTree {
         }
     }
     BuildTree {
+        len: nodes.len(),
         nodes,
         prim_ids: splitter.into_ids(),
     }

@@ -18,7 +18,7 @@ pub struct Flat {
 /// Writes `tree` out: an interior node's `offset` names its first (left) child, the
 /// second follows it in the same pair.
 pub fn flatten(tree: &BuildTree) -> Flat {
-    let mut pairs: Vec<NodePair> = Vec::with_capacity(tree.nodes.len().div_ceil(2) + 1);
+    let mut pairs: Vec<NodePair> = Vec::with_capacity(tree.len.div_ceil(2) + 1);
     let mut depth = 0;
     if tree.nodes.is_empty() {
         return Flat { pairs, depth };

@@ -586,12 +586,18 @@ fn parallel_builds_are_the_same_tree_on_any_number_of_threads() {
             };
             let one = on(1);
             if prims.len() >= 2 * build::PAR_SUBTREE {
-                // Two large children at the root: its subtrees were built by the join
-                // and appended one after the other, not given neighbouring slots.
+                // The right child's slot is twice the left child's primitives past the
+                // root's: both children are large enough to be built by the join.
                 let node::BuildNode::Interior { left, right, .. } = one.nodes[0] else {
                     panic!("{name} {builder:?}: the root is a leaf");
                 };
-                assert_ne!(right, left + 1, "{name} {builder:?}: no join at the root");
+                assert_eq!(left, 1, "{name} {builder:?}");
+                let low = right as usize / 2;
+                assert!(
+                    low >= build::PAR_SUBTREE && prims.len() - low >= build::PAR_SUBTREE,
+                    "{name} {builder:?}: no join at the root ({low} of {} on the left)",
+                    prims.len()
+                );
             }
             let want = tree_bits(&one);
             for threads in [2, 3, 8] {

@@ -156,7 +156,7 @@ pub fn collapse<const W: usize>(tree: &BuildTree) -> Wide<W> {
     // Leaf lanes are named `node · W + lane` below bit 31 while traversing, and there are
     // fewer wide nodes than binary ones.
     assert!(
-        tree.nodes.len() < (1 << 31) / W,
+        tree.len < (1 << 31) / W,
         "a BVH of more than 2^29 nodes is beyond the wide form"
     );
     nodes.push(WideNode::EMPTY);
