@@ -410,12 +410,18 @@ mod tests {
         assert!(compared > 500, "{compared} splits compared");
     }
 
-    /// Centroids a few subnormals apart, where `bins / extent` overflows: the split still
-    /// leaves primitives on both sides, and it separates the lowest centroid from the
-    /// highest as far as the bins can tell them apart.
+    /// Centroids a few subnormals apart, where `bins / extent` overflows: a split leaves
+    /// primitives on both sides, the lowest centroid below and the highest above. Where
+    /// the capped scale still spreads the centroids over several bins, there is a split;
+    /// where it cannot (1e-45 apart), no split is also an answer, and the build halves.
     #[test]
     fn centroids_too_close_to_bin_still_split_both_ways() {
-        for (spacing, bins) in [(1e-39, 16), (1e-40, 16), (1e-45, 256), (1e-39, 2)] {
+        for (spacing, bins, must_split) in [
+            (1e-39, 16, true),
+            (1e-40, 16, false),
+            (1e-45, 256, false),
+            (1e-39, 2, true),
+        ] {
             let items: Vec<PrimInfo> = (0..16u32)
                 .map(|id| {
                     let c = Vec3::new(id as f32 * spacing, 0.0, 0.0);
@@ -431,11 +437,15 @@ mod tests {
             let rule = Binned::new(bins, 1);
             let mut got = items.clone();
             let (bounds, centroids) = bounds_of(&got);
-            if let Some((_, mid)) = rule.split(&mut got, &bounds, &centroids, &mut rule.scratch()) {
+            let split = rule.split(&mut got, &bounds, &centroids, &mut rule.scratch());
+            assert!(split.is_some() || !must_split, "{spacing} {bins}: no split");
+            if let Some((_, mid)) = split {
                 assert!(
                     0 < mid && mid < got.len(),
                     "{spacing} {bins}: split at {mid}"
                 );
+                assert!(got[..mid].iter().any(|p| p.id == 0), "{spacing} {bins}");
+                assert!(got[mid..].iter().any(|p| p.id == 15), "{spacing} {bins}");
             }
         }
     }
