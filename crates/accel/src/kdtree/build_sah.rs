@@ -209,11 +209,17 @@ struct Scratch {
 /// taken from the allocator, zeroed, and freed, they cost about a twelfth of the build of
 /// real:bunny, whose nodes are mostly small, and half that from here. The contents of a
 /// list given back are stale but initialised, so a list taken again is zeroed only past
-/// its old length.
+/// its old length. Lists of [`POOLED_CLASSES`] and beyond go back to the allocator.
 #[derive(Default)]
 struct ListPool {
     by_class: Vec<Vec<Vec<Event>>>,
 }
+
+/// The classes a pool keeps: lists of fewer than 2^16 events, those of nodes of up to
+/// about 32k primitives. The pool pays where nodes are small and many; a large node's
+/// lists, kept, stayed allocated until the build ended, and on a large scene they were
+/// a large share of its peak memory.
+const POOLED_CLASSES: usize = 16;
 
 impl ListPool {
     /// A list of `len` events of no particular value.
@@ -237,6 +243,9 @@ impl ListPool {
                 continue;
             }
             let c = list.capacity().ilog2() as usize;
+            if c >= POOLED_CLASSES {
+                continue;
+            }
             if self.by_class.len() <= c {
                 self.by_class.resize_with(c + 1, Vec::new);
             }
@@ -791,7 +800,7 @@ mod tests {
     }
 
     /// A list given back serves a later request it is long enough for, with its old
-    /// allocation, and never one it is too short for.
+    /// allocation, and never one it is too short for; a large node's list is not kept.
     #[test]
     fn pooled_lists_are_reused_only_when_long_enough() {
         let mut pool = ListPool::default();
@@ -807,6 +816,15 @@ mod tests {
         assert_ne!(bigger.as_ptr(), ptr);
         let small = pool.take(4);
         assert_eq!(small, vec![Event(3); 4]);
+        // A large node's list goes back to the allocator, a small one's is kept.
+        pool.give_back([
+            Vec::with_capacity(1 << POOLED_CLASSES),
+            Vec::with_capacity((1 << POOLED_CLASSES) - 1),
+            Vec::new(),
+        ]);
+        let kept: Vec<usize> = pool.by_class.iter().map(Vec::len).collect();
+        assert!(kept.len() <= POOLED_CLASSES, "{kept:?}");
+        assert_eq!(kept[POOLED_CLASSES - 1], 1, "{kept:?}");
     }
 
     #[test]
