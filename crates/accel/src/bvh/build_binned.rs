@@ -422,7 +422,7 @@ mod tests {
             (1e-45, 256, false),
             (1e-39, 2, true),
         ] {
-            let items: Vec<PrimInfo> = (0..16u32)
+            let mut items: Vec<PrimInfo> = (0..16u32)
                 .map(|id| {
                     let c = Vec3::new(id as f32 * spacing, 0.0, 0.0);
                     PrimInfo {
@@ -432,20 +432,18 @@ mod tests {
                     }
                 })
                 .collect();
-            let (_, centroids) = bounds_of(&items);
+            let (bounds, centroids) = bounds_of(&items);
             assert!(centroids.max.x > 0.0, "{spacing}: the centroids differ");
             let rule = Binned::new(bins, 1);
-            let mut got = items.clone();
-            let (bounds, centroids) = bounds_of(&got);
-            let split = rule.split(&mut got, &bounds, &centroids, &mut rule.scratch());
+            let split = rule.split(&mut items, &bounds, &centroids, &mut rule.scratch());
             assert!(split.is_some() || !must_split, "{spacing} {bins}: no split");
             if let Some((_, mid)) = split {
                 assert!(
-                    0 < mid && mid < got.len(),
+                    0 < mid && mid < items.len(),
                     "{spacing} {bins}: split at {mid}"
                 );
-                assert!(got[..mid].iter().any(|p| p.id == 0), "{spacing} {bins}");
-                assert!(got[mid..].iter().any(|p| p.id == 15), "{spacing} {bins}");
+                assert!(items[..mid].iter().any(|p| p.id == 0), "{spacing} {bins}");
+                assert!(items[mid..].iter().any(|p| p.id == 15), "{spacing} {bins}");
             }
         }
     }
