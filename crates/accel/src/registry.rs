@@ -465,6 +465,15 @@ pub const BUILTIN: &[Entry] = &[
                 only_when: None,
             },
             ParamSpec {
+                key: "min_leaf",
+                default: ParamValue::Int(BvhConfig::DEFAULT_MIN_LEAF as i64),
+                kind: ParamKind::Int {
+                    min: *BvhConfig::LEAF.start() as i64,
+                    max: *BvhConfig::LEAF.end() as i64,
+                },
+                only_when: None,
+            },
+            ParamSpec {
                 key: "width",
                 default: ParamValue::Choice(BvhConfig::DEFAULT_WIDTH_NAME),
                 kind: ParamKind::Choice(&BvhConfig::WIDTH_NAMES),
@@ -521,6 +530,7 @@ pub const BUILTIN: &[Entry] = &[
                 builder,
                 bins,
                 leaf: c.int("leaf") as u32,
+                min_leaf: c.int("min_leaf") as u32,
                 width,
                 isa: BvhConfig::isa_named(c.choice("isa")),
                 quantized: c.switch("quantized"),
@@ -703,15 +713,15 @@ mod tests {
         assert_eq!(forms.len(), AccelConfig::all().len() + 7);
         assert_eq!(
             forms[forms.len() - 6].label(),
-            "bvh:builder=binned,bins=16,leaf=4,width=2,isa=auto,quantized=off,bounds=aabb"
+            "bvh:builder=binned,bins=16,leaf=4,min_leaf=4,width=2,isa=auto,quantized=off,bounds=aabb"
         );
         assert_eq!(
             forms[forms.len() - 3].label(),
-            "bvh:builder=binned,bins=16,leaf=4,width=8,isa=auto,quantized=on"
+            "bvh:builder=binned,bins=16,leaf=4,min_leaf=4,width=8,isa=auto,quantized=on"
         );
         assert_eq!(
             forms[forms.len() - 1].label(),
-            "bvh:builder=binned,bins=16,leaf=4,width=2,isa=auto,quantized=off,bounds=dop14"
+            "bvh:builder=binned,bins=16,leaf=4,min_leaf=4,width=2,isa=auto,quantized=off,bounds=dop14"
         );
     }
 
@@ -719,10 +729,16 @@ mod tests {
     fn defaults_are_the_structures_own() {
         let bvh = AccelConfig::parse("bvh").unwrap();
         assert_eq!(
-            (bvh.int("bins"), bvh.int("leaf"), bvh.choice("width")),
+            (
+                bvh.int("bins"),
+                bvh.int("leaf"),
+                bvh.int("min_leaf"),
+                bvh.choice("width")
+            ),
             (
                 BvhConfig::default().bins as i64,
                 BvhConfig::default().leaf as i64,
+                BvhConfig::default().min_leaf as i64,
                 BvhConfig::default().width.to_string().as_str()
             )
         );
@@ -758,12 +774,12 @@ mod tests {
         let c = AccelConfig::parse("bvh:bins=32,leaf=2").unwrap();
         assert_eq!(
             c.label(),
-            "bvh:builder=binned,bins=32,leaf=2,width=4,isa=auto,quantized=off"
+            "bvh:builder=binned,bins=32,leaf=2,min_leaf=4,width=4,isa=auto,quantized=off"
         );
         let c = AccelConfig::parse("bvh:builder=sweep,width=2,isa=avx2").unwrap();
         assert_eq!(
             c.params_string(),
-            "builder=sweep,leaf=4,width=2,isa=avx2,quantized=off,bounds=aabb"
+            "builder=sweep,leaf=4,min_leaf=4,width=2,isa=avx2,quantized=off,bounds=aabb"
         );
         let c = AccelConfig::parse("bvh:width=2,bounds=obb").unwrap();
         assert_eq!(AccelConfig::parse(&c.label()).unwrap(), c);
@@ -800,6 +816,7 @@ mod tests {
         assert!(bad("bvh:bins=1").contains("2..=256"));
         assert!(bad("bvh:bins=x").contains("invalid digit"));
         assert!(bad("bvh:leaf=0").contains("1..=255"));
+        assert!(bad("bvh:min_leaf=0").contains("1..=255"));
         assert!(bad("bvh:builder=sah").contains("binned, sweep, median, midpoint"));
         assert!(bad("bvh:builder=sweep,bins=8").contains("only builder=binned uses bins"));
         assert!(bad("bvh:width=16").contains("valid: 2, 4, 8"));
@@ -813,7 +830,7 @@ mod tests {
         let e = AccelConfig::parse("bvh:lef=2").unwrap_err().to_string();
         assert_eq!(
             e,
-            "bvh: unknown parameter 'lef' (valid: builder, bins, leaf, width, isa, quantized, bounds)"
+            "bvh: unknown parameter 'lef' (valid: builder, bins, leaf, min_leaf, width, isa, quantized, bounds)"
         );
     }
 

@@ -140,9 +140,12 @@ pub fn prim_infos(prims: &PrimitiveSet) -> Vec<PrimInfo> {
 pub fn build(prims: &PrimitiveSet, config: &BvhConfig) -> BuildTree {
     let infos = prim_infos(prims);
     let leaf = config.leaf as usize;
+    let min_leaf = config.min_leaf.clamp(1, config.leaf) as usize;
     match config.builder {
-        BvhBuilder::Binned => build_parallel(&Binned::new(config.bins as usize, leaf), infos),
-        BvhBuilder::Sweep => top_down(Sweep::new(infos, leaf)),
+        BvhBuilder::Binned => {
+            build_parallel(&Binned::new(config.bins as usize, leaf, min_leaf), infos)
+        }
+        BvhBuilder::Sweep => top_down(Sweep::new(infos, leaf, min_leaf)),
         BvhBuilder::Median => build_parallel(
             &Simple {
                 leaf,

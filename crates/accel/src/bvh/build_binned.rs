@@ -16,12 +16,18 @@ use rayon::prelude::*;
 pub struct Binned {
     bins: usize,
     leaf: usize,
+    min_leaf: usize,
 }
 
 impl Binned {
-    /// The rule with `bins` bins per axis and at most `leaf` primitives per leaf.
-    pub fn new(bins: usize, leaf: usize) -> Self {
-        Self { bins, leaf }
+    /// The rule with `bins` bins per axis, at most `leaf` primitives per leaf, and every
+    /// node of at most `min_leaf` (at least 1) a leaf.
+    pub fn new(bins: usize, leaf: usize, min_leaf: usize) -> Self {
+        Self {
+            bins,
+            leaf,
+            min_leaf,
+        }
     }
 }
 
@@ -200,7 +206,7 @@ impl SliceSplitter for Binned {
         scratch: &mut Scratch,
     ) -> Option<(u8, usize)> {
         let n = items.len();
-        if n == 1 {
+        if n <= self.min_leaf {
             return None;
         }
         let bins = self.bins;
@@ -389,7 +395,7 @@ mod tests {
                 })
                 .collect();
             let want = reference(&items, bins);
-            let rule = Binned::new(bins, 1);
+            let rule = Binned::new(bins, 1, 1);
             let mut got = items.clone();
             let (bounds, centroids) = bounds_of(&got);
             let split = rule.split(&mut got, &bounds, &centroids, &mut rule.scratch());
@@ -434,7 +440,7 @@ mod tests {
                 .collect();
             let (bounds, centroids) = bounds_of(&items);
             assert!(centroids.max.x > 0.0, "{spacing}: the centroids differ");
-            let rule = Binned::new(bins, 1);
+            let rule = Binned::new(bins, 1, 1);
             let split = rule.split(&mut items, &bounds, &centroids, &mut rule.scratch());
             assert!(split.is_some() || !must_split, "{spacing} {bins}: no split");
             if let Some((_, mid)) = split {

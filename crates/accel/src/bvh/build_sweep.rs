@@ -18,6 +18,7 @@ pub struct Sweep {
     /// owns the same range of all three, holding the same primitives.
     order: [Vec<u32>; 3],
     leaf: usize,
+    min_leaf: usize,
     /// Scratch: area of the left part for each split position.
     left_area: Vec<f32>,
     /// Scratch: which primitives go left, by position in `infos`.
@@ -27,8 +28,9 @@ pub struct Sweep {
 }
 
 impl Sweep {
-    /// The rule over `infos` with at most `leaf` primitives per leaf.
-    pub fn new(infos: Vec<PrimInfo>, leaf: usize) -> Self {
+    /// The rule over `infos` with at most `leaf` primitives per leaf, and every node of
+    /// at most `min_leaf` (at least 1) a leaf.
+    pub fn new(infos: Vec<PrimInfo>, leaf: usize, min_leaf: usize) -> Self {
         let order = [0, 1, 2].map(|axis| {
             let mut o: Vec<u32> = (0..infos.len() as u32).collect();
             o.sort_unstable_by(|&a, &b| {
@@ -44,6 +46,7 @@ impl Sweep {
             infos,
             order,
             leaf,
+            min_leaf,
             left_area: vec![0.0; n],
             goes_left: vec![false; n],
             scratch: Vec::with_capacity(n),
@@ -72,7 +75,7 @@ impl Splitter for Sweep {
         _centroids: &Aabb,
     ) -> Option<(u8, usize)> {
         let n = range.len();
-        if n == 1 {
+        if n <= self.min_leaf {
             return None;
         }
         // Costs multiplied by the node's area, as in the binned rule.

@@ -96,8 +96,9 @@ impl BvhBuilder {
     };
 }
 
-/// Build parameters of [`Bvh`]: `bvh:builder=binned,bins=16,leaf=4,width=4,isa=auto,quantized=off`
-/// (and `bounds=aabb` with `width=2`).
+/// Build parameters of [`Bvh`]:
+/// `bvh:builder=binned,bins=16,leaf=4,min_leaf=4,width=4,isa=auto,quantized=off` (and
+/// `bounds=aabb` with `width=2`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct BvhConfig {
     pub builder: BvhBuilder,
@@ -106,6 +107,11 @@ pub struct BvhConfig {
     /// Most primitives a leaf may hold. SAH builders make a leaf earlier when its cost
     /// is no more than the best split's; median and midpoint split down to this size.
     pub leaf: u32,
+    /// A node of at most this many primitives is a leaf without a split being searched
+    /// (Embree's `minLeafSize`), capped at [`BvhConfig::leaf`] so that `leaf=1` alone
+    /// still asks for one primitive a leaf. Between the two, the SAH builders decide; the median and midpoint builders split down to `leaf`, so it
+    /// changes nothing for them.
+    pub min_leaf: u32,
     /// Children per node of the traversal form: 2 (pbrt-v4's binary nodes), 4 or 8.
     pub width: u32,
     /// Instruction set the queries run with; `None` for [`Isa::auto`].
@@ -125,6 +131,15 @@ impl BvhConfig {
     pub const DEFAULT_BINS: u32 = 16;
     /// Default leaf size: pbrt-v4's `maxPrimsInNode` default of 4.
     pub const DEFAULT_LEAF: u32 = 4;
+    /// Default smallest split node: four, a leaf block's lanes (and Embree's `minLeafSize`
+    /// for its four-triangle leaves). Left to the SAH, whose constants count each
+    /// primitive as one test, the binned build split the scanned bunny down to 1.45
+    /// primitives a leaf, where a block tests four triangles for the cost of one. In
+    /// `raylab bench --accel bvh,embree` over alternating processes, stopping at four
+    /// instead took a third off the build time and a quarter off the memory, and was
+    /// faster on random and shadow rays on the three meshes and the soup, with primary
+    /// rays as fast; the binary form gained on random rays too.
+    pub const DEFAULT_MIN_LEAF: u32 = 4;
     /// Allowed bin counts: at least two (one boundary to split at), and at most 256, a
     /// cap on build time rather than a limit of any type (bin indices are `usize`).
     pub const BINS: std::ops::RangeInclusive<u32> = 2..=256;
@@ -164,6 +179,7 @@ impl Default for BvhConfig {
             builder: BvhBuilder::Binned,
             bins: Self::DEFAULT_BINS,
             leaf: Self::DEFAULT_LEAF,
+            min_leaf: Self::DEFAULT_MIN_LEAF,
             width: Self::DEFAULT_WIDTH,
             isa: None,
             quantized: false,

@@ -5,12 +5,13 @@ use crate::testing::{
     assert_answers, assert_matches_naive, degenerate_scenes, geometric_planes, naive_answers,
     rays_for, soup,
 };
+use node::BuildNode;
 use raylab_geom::{Aabb, Vec3};
 
 fn configs() -> Vec<BvhConfig> {
     let mut out = Vec::new();
     for builder in BvhBuilder::ALL {
-        for leaf in [1, 4] {
+        for (leaf, min_leaf) in [(1, 1), (4, 1), (4, 4)] {
             for width in BvhConfig::WIDTHS {
                 for quantized in [false, true] {
                     if quantized && width == 2 {
@@ -20,6 +21,7 @@ fn configs() -> Vec<BvhConfig> {
                         builder,
                         bins: 8,
                         leaf,
+                        min_leaf,
                         width,
                         isa: None,
                         quantized,
@@ -37,6 +39,7 @@ fn configs() -> Vec<BvhConfig> {
                     builder,
                     bins: 8,
                     leaf,
+                    min_leaf,
                     width: 2,
                     isa: None,
                     quantized: false,
@@ -438,6 +441,7 @@ fn leaf_creation_follows_the_sah_and_respects_the_limit() {
             BvhConfig {
                 builder,
                 leaf: 8,
+                min_leaf: 1,
                 ..BvhConfig::default()
             },
         );
@@ -453,6 +457,63 @@ fn leaf_creation_follows_the_sah_and_respects_the_limit() {
         },
     );
     assert_eq!(bvh.info().leaves, 1, "median makes leaves by count only");
+}
+
+/// Primitives below each node of a build tree, in arena order.
+fn subtree_sizes(tree: &build::BuildTree) -> Vec<(bool, u32)> {
+    fn walk(tree: &build::BuildTree, n: u32, out: &mut Vec<(bool, u32)>) -> u32 {
+        match tree.nodes[n as usize] {
+            BuildNode::Leaf { count, .. } => {
+                out.push((false, count));
+                count
+            }
+            BuildNode::Interior { left, right, .. } => {
+                let size = walk(tree, left, out) + walk(tree, right, out);
+                out.push((true, size));
+                size
+            }
+        }
+    }
+    let mut out = Vec::new();
+    walk(tree, 0, &mut out);
+    out
+}
+
+/// No SAH builder splits a node of `min_leaf` primitives or fewer, and `min_leaf` is
+/// capped at `leaf`; with it at 1 the same soup has interior nodes over four or fewer,
+/// so the bound is the parameter's doing, not the soup's.
+#[test]
+fn nodes_of_at_most_min_leaf_primitives_are_leaves() {
+    let prims = PrimitiveSet::new(soup(2000, 0.05, 12), vec![]).unwrap();
+    for builder in [BvhBuilder::Binned, BvhBuilder::Sweep] {
+        for (leaf, min_leaf, smallest_split) in [(4, 4, 5), (8, 4, 5), (8, 6, 7), (2, 4, 3)] {
+            let config = BvhConfig {
+                builder,
+                leaf,
+                min_leaf,
+                ..BvhConfig::default()
+            };
+            let sizes = subtree_sizes(&build::build(&prims, &config));
+            let split = sizes.iter().filter(|&&(interior, _)| interior);
+            assert_eq!(
+                split.map(|&(_, n)| n).min(),
+                Some(smallest_split),
+                "{builder:?} leaf={leaf} min_leaf={min_leaf}"
+            );
+            assert!(sizes.iter().all(|&(_, n)| n > 0));
+            assert!(sizes.iter().all(|&(interior, n)| interior || n <= leaf));
+        }
+        let config = BvhConfig {
+            builder,
+            min_leaf: 1,
+            ..BvhConfig::default()
+        };
+        let sizes = subtree_sizes(&build::build(&prims, &config));
+        assert!(
+            sizes.iter().any(|&(interior, n)| interior && n <= 4),
+            "{builder:?}"
+        );
+    }
 }
 
 #[test]
