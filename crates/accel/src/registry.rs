@@ -455,10 +455,11 @@ pub const BUILTIN: &[Entry] = &[
                 },
                 only_when: Some(("builder", "binned")),
             },
+            // `auto`: `BvhConfig::auto_leaf` of the width, `min_leaf` capped at `leaf`.
             ParamSpec {
                 key: "leaf",
-                default: ParamValue::Int(BvhConfig::DEFAULT_LEAF as i64),
-                kind: ParamKind::Int {
+                default: ParamValue::Auto,
+                kind: ParamKind::IntOrAuto {
                     min: *BvhConfig::LEAF.start() as i64,
                     max: *BvhConfig::LEAF.end() as i64,
                 },
@@ -466,8 +467,8 @@ pub const BUILTIN: &[Entry] = &[
             },
             ParamSpec {
                 key: "min_leaf",
-                default: ParamValue::Int(BvhConfig::DEFAULT_MIN_LEAF as i64),
-                kind: ParamKind::Int {
+                default: ParamValue::Auto,
+                kind: ParamKind::IntOrAuto {
                     min: *BvhConfig::LEAF.start() as i64,
                     max: *BvhConfig::LEAF.end() as i64,
                 },
@@ -510,34 +511,7 @@ pub const BUILTIN: &[Entry] = &[
         ],
         in_all: true,
         own_kernels: true,
-        build: |c, prims| {
-            let builder = BvhBuilder::ALL
-                .into_iter()
-                .find(|b| b.name() == c.choice("builder"))
-                .expect("a registered choice");
-            let bins = if builder == BvhBuilder::Binned {
-                c.int("bins") as u32
-            } else {
-                BvhConfig::DEFAULT_BINS
-            };
-            let width = c.choice("width").parse().expect("a registered width");
-            let bounds = if width == 2 {
-                BoundKind::named(c.choice("bounds")).expect("a registered choice")
-            } else {
-                BoundKind::Aabb
-            };
-            let config = BvhConfig {
-                builder,
-                bins,
-                leaf: c.int("leaf") as u32,
-                min_leaf: c.int("min_leaf") as u32,
-                width,
-                isa: BvhConfig::isa_named(c.choice("isa")),
-                quantized: c.switch("quantized"),
-                bounds,
-            };
-            Bvh::try_build(prims, config).map(AnyAccel::Bvh)
-        },
+        build: |c, prims| Bvh::try_build(prims, bvh_config(c)).map(AnyAccel::Bvh),
     },
     Entry {
         name: "obvhs-cwbvh",
@@ -634,6 +608,39 @@ fn kd_sah_refusal(len: usize) -> Option<String> {
         .then(|| format!("kd-sah indexes fewer than 2^30 primitives; the scene has {len}"))
 }
 
+/// The build parameters a `bvh` config names, `auto` resolved for its width.
+fn bvh_config(c: &AccelConfig) -> BvhConfig {
+    let builder = BvhBuilder::ALL
+        .into_iter()
+        .find(|b| b.name() == c.choice("builder"))
+        .expect("a registered choice");
+    let bins = if builder == BvhBuilder::Binned {
+        c.int("bins") as u32
+    } else {
+        BvhConfig::DEFAULT_BINS
+    };
+    let width = c.choice("width").parse().expect("a registered width");
+    let bounds = if width == 2 {
+        BoundKind::named(c.choice("bounds")).expect("a registered choice")
+    } else {
+        BoundKind::Aabb
+    };
+    let auto = BvhConfig::auto_leaf(width);
+    let leaf = c.int_or_auto("leaf").map_or(auto, |l| l as u32);
+    BvhConfig {
+        builder,
+        bins,
+        leaf,
+        min_leaf: c
+            .int_or_auto("min_leaf")
+            .map_or(auto.min(leaf), |l| l as u32),
+        width,
+        isa: BvhConfig::isa_named(c.choice("isa")),
+        quantized: c.switch("quantized"),
+        bounds,
+    }
+}
+
 fn kd_limits(c: &AccelConfig) -> KdLimits {
     KdLimits {
         max_depth: c.int_or_auto("max_depth").map(|d| d as u32),
@@ -713,35 +720,35 @@ mod tests {
         assert_eq!(forms.len(), AccelConfig::all().len() + 7);
         assert_eq!(
             forms[forms.len() - 6].label(),
-            "bvh:builder=binned,bins=16,leaf=4,min_leaf=4,width=2,isa=auto,quantized=off,bounds=aabb"
+            "bvh:builder=binned,bins=16,leaf=auto,min_leaf=auto,width=2,isa=auto,quantized=off,bounds=aabb"
         );
         assert_eq!(
             forms[forms.len() - 3].label(),
-            "bvh:builder=binned,bins=16,leaf=4,min_leaf=4,width=8,isa=auto,quantized=on"
+            "bvh:builder=binned,bins=16,leaf=auto,min_leaf=auto,width=8,isa=auto,quantized=on"
         );
         assert_eq!(
             forms[forms.len() - 1].label(),
-            "bvh:builder=binned,bins=16,leaf=4,min_leaf=4,width=2,isa=auto,quantized=off,bounds=dop14"
+            "bvh:builder=binned,bins=16,leaf=auto,min_leaf=auto,width=2,isa=auto,quantized=off,bounds=dop14"
         );
     }
 
     #[test]
     fn defaults_are_the_structures_own() {
-        let bvh = AccelConfig::parse("bvh").unwrap();
-        assert_eq!(
-            (
-                bvh.int("bins"),
-                bvh.int("leaf"),
-                bvh.int("min_leaf"),
-                bvh.choice("width")
-            ),
-            (
-                BvhConfig::default().bins as i64,
-                BvhConfig::default().leaf as i64,
-                BvhConfig::default().min_leaf as i64,
-                BvhConfig::default().width.to_string().as_str()
-            )
-        );
+        let bvh = |text: &str| bvh_config(&AccelConfig::parse(text).unwrap());
+        assert_eq!(bvh("bvh"), BvhConfig::default());
+        // `auto` follows the width, `min_leaf` is capped at `leaf`, and a number given is
+        // taken as it is.
+        for (text, leaf, min_leaf) in [
+            ("bvh:width=2", 4, 4),
+            ("bvh:width=8", 8, 8),
+            ("bvh:leaf=2", 2, 2),
+            ("bvh:width=2,leaf=16", 16, 4),
+            ("bvh:min_leaf=1", 8, 1),
+            ("bvh:width=2,leaf=3,min_leaf=6", 3, 6),
+        ] {
+            let c = bvh(text);
+            assert_eq!((c.leaf, c.min_leaf), (leaf, min_leaf), "{text}");
+        }
         assert_eq!(
             AccelConfig::parse("obvhs-cwbvh").unwrap().choice("preset"),
             ObvhsConfig::default().preset.name()
@@ -774,12 +781,12 @@ mod tests {
         let c = AccelConfig::parse("bvh:bins=32,leaf=2").unwrap();
         assert_eq!(
             c.label(),
-            "bvh:builder=binned,bins=32,leaf=2,min_leaf=4,width=4,isa=auto,quantized=off"
+            "bvh:builder=binned,bins=32,leaf=2,min_leaf=auto,width=4,isa=auto,quantized=off"
         );
         let c = AccelConfig::parse("bvh:builder=sweep,width=2,isa=avx2").unwrap();
         assert_eq!(
             c.params_string(),
-            "builder=sweep,leaf=4,min_leaf=4,width=2,isa=avx2,quantized=off,bounds=aabb"
+            "builder=sweep,leaf=auto,min_leaf=auto,width=2,isa=avx2,quantized=off,bounds=aabb"
         );
         let c = AccelConfig::parse("bvh:width=2,bounds=obb").unwrap();
         assert_eq!(AccelConfig::parse(&c.label()).unwrap(), c);

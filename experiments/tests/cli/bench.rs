@@ -78,7 +78,7 @@ fn bench_writes_a_row_per_structure_and_run_json() {
     }
     assert_eq!(
         rows[1]["params"],
-        "builder=binned,bins=16,leaf=4,min_leaf=4,width=4,isa=auto,quantized=off"
+        "builder=binned,bins=16,leaf=auto,min_leaf=auto,width=4,isa=auto,quantized=off"
     );
     // The BVH says which instruction set its queries ran with; naive and obvhs run
     // their baseline code and leave the column empty.

@@ -97,8 +97,8 @@ impl BvhBuilder {
 }
 
 /// Build parameters of [`Bvh`]:
-/// `bvh:builder=binned,bins=16,leaf=4,min_leaf=4,width=4,isa=auto,quantized=off` (and
-/// `bounds=aabb` with `width=2`).
+/// `bvh:builder=binned,bins=16,leaf=auto,min_leaf=auto,width=4,isa=auto,quantized=off`
+/// (and `bounds=aabb` with `width=2`), where `auto` is [`BvhConfig::auto_leaf`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct BvhConfig {
     pub builder: BvhBuilder,
@@ -109,8 +109,8 @@ pub struct BvhConfig {
     pub leaf: u32,
     /// A node of at most this many primitives is a leaf without a split being searched
     /// (Embree's `minLeafSize`), capped at [`BvhConfig::leaf`] so that `leaf=1` alone
-    /// still asks for one primitive a leaf. Between the two, the SAH builders decide; the median and midpoint builders split down to `leaf`, so it
-    /// changes nothing for them.
+    /// still asks for one primitive a leaf. Between the two the SAH builders decide; the
+    /// median and midpoint builders split down to `leaf`, so it changes nothing for them.
     pub min_leaf: u32,
     /// Children per node of the traversal form: 2 (pbrt-v4's binary nodes), 4 or 8.
     pub width: u32,
@@ -129,17 +129,24 @@ impl BvhConfig {
     /// Embree's 32 bins. The default suite's `params` experiment repeats the comparison
     /// (`results/default/params.csv`).
     pub const DEFAULT_BINS: u32 = 16;
-    /// Default leaf size: pbrt-v4's `maxPrimsInNode` default of 4.
-    pub const DEFAULT_LEAF: u32 = 4;
-    /// Default smallest split node: four, a leaf block's lanes (and Embree's `minLeafSize`
-    /// for its four-triangle leaves). Left to the SAH, whose constants count each
-    /// primitive as one test, the binned build split the scanned bunny down to 1.45
-    /// primitives a leaf, where a block tests four triangles for the cost of one. In
-    /// `raylab bench --accel bvh,embree` over alternating processes, stopping at four
-    /// instead took a third off the build time and a quarter off the memory, and was
-    /// faster on random and shadow rays on the three meshes and the soup, with primary
-    /// rays as fast; the binary form gained on random rays too.
-    pub const DEFAULT_MIN_LEAF: u32 = 4;
+    /// What `leaf=auto` and `min_leaf=auto` stand for in a form `width` wide: every node
+    /// of at most this many primitives is a leaf, and no larger one is.
+    ///
+    /// Left to the SAH, whose constants count each primitive as one test, the binned build
+    /// split the scanned bunny down to 1.45 primitives a leaf, while a leaf block of the
+    /// wide forms tests four triangles in the time of one (Embree stops at four, its
+    /// `minLeafSize`, for its four-triangle leaves). Measured with `raylab bench` on
+    /// real:bunny, real:dragon-res2, the teapot and soup?n=100000 (`results/bench/`, the
+    /// `leaf=8,min_leaf=8` column, beside alternating processes of the old trees):
+    /// stopping at four made the 4-wide form faster on random and shadow rays and as fast
+    /// on primary ones, and cut its build time by a third; stopping at eight, two blocks,
+    /// was faster again on every scene and ray kind, in less memory. The binary form tests
+    /// its leaves one primitive at a time, and stopping at four (pbrt-v4's
+    /// `maxPrimsInNode` default) was its fastest of 1, 2, 4 and 8 on the bunny's and the
+    /// teapot's random rays.
+    pub const fn auto_leaf(width: u32) -> u32 {
+        if width == 2 { 4 } else { 8 }
+    }
     /// Allowed bin counts: at least two (one boundary to split at), and at most 256, a
     /// cap on build time rather than a limit of any type (bin indices are `usize`).
     pub const BINS: std::ops::RangeInclusive<u32> = 2..=256;
@@ -178,8 +185,8 @@ impl Default for BvhConfig {
         Self {
             builder: BvhBuilder::Binned,
             bins: Self::DEFAULT_BINS,
-            leaf: Self::DEFAULT_LEAF,
-            min_leaf: Self::DEFAULT_MIN_LEAF,
+            leaf: Self::auto_leaf(Self::DEFAULT_WIDTH),
+            min_leaf: Self::auto_leaf(Self::DEFAULT_WIDTH),
             width: Self::DEFAULT_WIDTH,
             isa: None,
             quantized: false,
