@@ -84,15 +84,37 @@ pub trait SliceSplitter: Sync {
     fn scratch(&self) -> Self::Scratch;
 
     /// `None` for a leaf; otherwise reorders `items` so that `..mid` is the child with
-    /// the smaller centroids on `axis`, and returns `(axis, mid)` with both sides
-    /// non-empty. `bounds` and `centroids` are those of `items`.
+    /// the smaller centroids on `axis`, and returns the [`Split`], both sides non-empty.
+    /// `bounds` and `centroids` are those of `items`.
     fn split(
         &self,
         items: &mut [PrimInfo],
         bounds: &Aabb,
         centroids: &Aabb,
         scratch: &mut Self::Scratch,
-    ) -> Option<(u8, usize)>;
+    ) -> Option<Split>;
+}
+
+/// Where a [`SliceSplitter`] split a node, with each child's bounds and centroid bounds
+/// (as [`bounds_of`] gives them), which the rule learns on the way and would otherwise
+/// cost the child a pass over its primitives.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Split {
+    pub axis: u8,
+    pub mid: usize,
+    pub children: [(Aabb, Aabb); 2],
+}
+
+impl Split {
+    /// The split of `items` at `mid`, each child's bounds gathered from its primitives.
+    pub fn measured(items: &[PrimInfo], axis: u8, mid: usize) -> Self {
+        let (low, high) = items.split_at(mid);
+        Self {
+            axis,
+            mid,
+            children: [bounds_of(low), bounds_of(high)],
+        }
+    }
 }
 
 /// The two children of a node are built at once (`rayon::join`) only when each holds at
@@ -181,7 +203,8 @@ pub fn build_parallel<R: SliceSplitter>(rule: &R, mut infos: Vec<PrimInfo>) -> B
     let leaves = if infos.is_empty() {
         0
     } else {
-        subtree(rule, &mut infos, &mut nodes, 0, 0, 0)
+        let root = node_bounds(&infos);
+        subtree(rule, &mut infos, root, &mut nodes, 0, 0, 0)
     };
     BuildTree {
         nodes,
@@ -190,9 +213,9 @@ pub fn build_parallel<R: SliceSplitter>(rule: &R, mut infos: Vec<PrimInfo>) -> B
     }
 }
 
-/// Builds the subtree over `items`, positions `start..start + items.len()` of the
-/// primitive order, into `slots`, arena positions `base..base + slots.len()`, inside
-/// `joins` nested joins; returns its leaves.
+/// Builds the subtree over `items`, whose bounds and centroid bounds are `node`,
+/// positions `start..start + items.len()` of the primitive order, into `slots`, arena
+/// positions `base..base + slots.len()`, inside `joins` nested joins; returns its leaves.
 ///
 /// A node over m primitives owns 2m - 1 slots, as many as a tree over them could need:
 /// its own first, then its left child's over `mid` primitives, then its right child's.
@@ -205,6 +228,7 @@ pub fn build_parallel<R: SliceSplitter>(rule: &R, mut infos: Vec<PrimInfo>) -> B
 fn subtree<R: SliceSplitter>(
     rule: &R,
     items: &mut [PrimInfo],
+    node: (Aabb, Aabb),
     slots: &mut [BuildNode],
     base: usize,
     start: usize,
@@ -212,10 +236,9 @@ fn subtree<R: SliceSplitter>(
 ) -> usize {
     let mut scratch = rule.scratch();
     let mut leaves = 0;
-    let mut work = vec![(slots, base, start, items)];
-    while let Some((slots, base, start, items)) = work.pop() {
+    let mut work = vec![(slots, base, start, items, node)];
+    while let Some((slots, base, start, items, (bounds, centroids))) = work.pop() {
         debug_assert_eq!(slots.len(), 2 * items.len() - 1);
-        let (bounds, centroids) = node_bounds(items);
         let (here, below) = slots.split_first_mut().expect("a node has a slot");
         *here = match rule.split(items, &bounds, &centroids, &mut scratch) {
             None => {
@@ -226,20 +249,27 @@ fn subtree<R: SliceSplitter>(
                     count: items.len() as u32,
                 }
             }
-            Some((axis, mid)) => {
+            Some(Split {
+                axis,
+                mid,
+                children: [low_node, high_node],
+            }) => {
                 debug_assert!(0 < mid && mid < items.len());
                 let (low, high) = items.split_at_mut(mid);
                 let (low_slots, high_slots) = below.split_at_mut(2 * mid - 1);
                 let (left, right) = (base + 1, base + 2 * mid);
                 if joins < MAX_JOIN_DEPTH && low.len() >= PAR_SUBTREE && high.len() >= PAR_SUBTREE {
                     let (l, r) = rayon::join(
-                        || subtree(rule, low, low_slots, left, start, joins + 1),
-                        || subtree(rule, high, high_slots, right, start + mid, joins + 1),
+                        || subtree(rule, low, low_node, low_slots, left, start, joins + 1),
+                        || {
+                            let at = start + mid;
+                            subtree(rule, high, high_node, high_slots, right, at, joins + 1)
+                        },
                     );
                     leaves += l + r;
                 } else {
-                    work.push((high_slots, right, start + mid, high));
-                    work.push((low_slots, left, start, low));
+                    work.push((high_slots, right, start + mid, high, high_node));
+                    work.push((low_slots, left, start, low, low_node));
                 }
                 BuildNode::Interior {
                     bounds,
@@ -312,7 +342,8 @@ pub fn node_bounds(items: &[PrimInfo]) -> (Aabb, Aabb) {
         })
 }
 
-/// Moves the elements satisfying `left` to the front; returns how many there are.
+/// Moves the elements satisfying `left` to the front; returns how many there are. Calls
+/// `left` exactly once on each element, so a caller may gather what each side holds.
 pub fn partition<T>(items: &mut [T], mut left: impl FnMut(&T) -> bool) -> usize {
     let (mut i, mut j) = (0, items.len());
     while i < j {
@@ -355,7 +386,7 @@ impl SliceSplitter for Simple {
         _bounds: &Aabb,
         centroids: &Aabb,
         _scratch: &mut (),
-    ) -> Option<(u8, usize)> {
+    ) -> Option<Split> {
         if items.len() <= self.leaf {
             return None;
         }
@@ -370,6 +401,6 @@ impl SliceSplitter for Simple {
         if mid == 0 || mid == items.len() {
             mid = median_split(items, axis);
         }
-        Some((axis as u8, mid))
+        Some(Split::measured(items, axis as u8, mid))
     }
 }

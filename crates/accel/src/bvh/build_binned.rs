@@ -6,7 +6,7 @@
 //! chunk order (see [`SCAN_CHUNK`]), so its bins are the same on any number of threads.
 
 use super::build::{
-    BUILD_COST, PAR_SCAN, PrimInfo, SCAN_CHUNK, SliceSplitter, median_split, partition,
+    BUILD_COST, PAR_SCAN, PrimInfo, SCAN_CHUNK, SliceSplitter, Split, median_split, partition,
 };
 use glam::Vec3A;
 use raylab_geom::Aabb;
@@ -97,6 +97,16 @@ impl Lanes {
         self.max = self.max.max(other.max);
     }
 
+    #[inline]
+    fn grow_point(&mut self, p: Vec3A) {
+        self.min = self.min.min(p);
+        self.max = self.max.max(p);
+    }
+
+    fn aabb(self) -> Aabb {
+        Aabb::new(self.min.into(), self.max.into())
+    }
+
     /// [`Aabb::surface_area`], by the same operations.
     #[inline]
     fn surface_area(&self) -> f32 {
@@ -146,6 +156,10 @@ impl Bins {
     /// Empties every bin, then counts `items` in: on each axis, bin
     /// `⌊(centroid − lo)·scale⌋`, the maximum centroid landing in the last bin, computed
     /// for the three axes at once.
+    ///
+    /// The occupied bins are read off the counts afterwards rather than marked per
+    /// primitive: marking is a read-modify-write of the same word for every primitive,
+    /// a chain through memory that the fill would wait on.
     fn fill(&mut self, items: &[PrimInfo], lo: Vec3A, scale: Vec3A) {
         for (bins, occupied) in self.bins.iter_mut().zip(&mut self.occupied) {
             for b in std::mem::take(occupied).ascending() {
@@ -164,7 +178,11 @@ impl Bins {
                 let bin = &mut self.bins[axis][b];
                 bin.count += 1;
                 bin.bounds.grow(bounds);
-                self.occupied[axis].insert(b);
+            }
+        }
+        for (bins, occupied) in self.bins.iter().zip(&mut self.occupied) {
+            for (b, bin) in bins.iter().enumerate() {
+                occupied.0[b / 64] |= u64::from(bin.count > 0) << (b % 64);
             }
         }
     }
@@ -204,7 +222,7 @@ impl SliceSplitter for Binned {
         bounds: &Aabb,
         centroids: &Aabb,
         scratch: &mut Scratch,
-    ) -> Option<(u8, usize)> {
+    ) -> Option<Split> {
         let n = items.len();
         if n <= self.min_leaf {
             return None;
@@ -288,17 +306,32 @@ impl SliceSplitter for Binned {
                 // The primitives of bins 0..=b, without the saturating conversion of
                 // `fill`: `(c - lo) * scale` is never negative, so its floor is at most
                 // `b` exactly when it lies below `b + 1`; and `b` is below the last
-                // bin, so the clamp into it does not matter.
+                // bin, so the clamp into it does not matter. Each side's centroid
+                // bounds are gathered on the way, and its bounds are its bins'.
                 let end = (b + 1) as f32;
-                let mid = partition(items, |p| (p.centroid[axis] - lo) * scale < end);
-                Some((axis as u8, mid))
+                let mut centroids = [Lanes::EMPTY; 2];
+                let mid = partition(items, |p| {
+                    let left = (p.centroid[axis] - lo) * scale < end;
+                    centroids[usize::from(!left)].grow_point(p.centroid.into());
+                    left
+                });
+                let mut boxes = [Lanes::EMPTY; 2];
+                for i in binned.occupied[axis].ascending() {
+                    boxes[usize::from(i > b)].grow(binned.bins[axis][i].bounds);
+                }
+                Some(Split {
+                    axis: axis as u8,
+                    mid,
+                    children: [0, 1].map(|side| (boxes[side].aabb(), centroids[side].aabb())),
+                })
             }
             // Every centroid at one point: no plane separates them. Small enough, it is
             // a leaf; otherwise halve by id so that `leaf` stays a hard limit.
             None if n <= self.leaf => None,
             None => {
                 let axis = bounds.longest_axis();
-                Some((axis as u8, median_split(items, axis)))
+                let mid = median_split(items, axis);
+                Some(Split::measured(items, axis as u8, mid))
             }
         }
     }
@@ -400,10 +433,14 @@ mod tests {
             let (bounds, centroids) = bounds_of(&got);
             let split = rule.split(&mut got, &bounds, &centroids, &mut rule.scratch());
             match (want, split) {
-                (Some((_, axis, left)), Some((got_axis, mid))) => {
+                (Some((_, axis, left)), Some(split)) => {
+                    let mid = split.mid;
                     let mut ids: Vec<u32> = got[..mid].iter().map(|p| p.id).collect();
                     ids.sort_unstable();
-                    assert_eq!((got_axis as usize, ids), (axis, left), "case {case}");
+                    assert_eq!((split.axis as usize, ids), (axis, left), "case {case}");
+                    // The children's bounds, taken from the bins and the partition, are
+                    // the ones their primitives give.
+                    assert_eq!(split, Split::measured(&got, split.axis, mid), "case {case}");
                     compared += 1;
                 }
                 (None, _) => assert!(
@@ -443,7 +480,7 @@ mod tests {
             let rule = Binned::new(bins, 1, 1);
             let split = rule.split(&mut items, &bounds, &centroids, &mut rule.scratch());
             assert!(split.is_some() || !must_split, "{spacing} {bins}: no split");
-            if let Some((_, mid)) = split {
+            if let Some(Split { mid, .. }) = split {
                 assert!(
                     0 < mid && mid < items.len(),
                     "{spacing} {bins}: split at {mid}"
