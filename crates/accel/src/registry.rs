@@ -235,6 +235,20 @@ const LEAF_AT_LEAST_1: ParamKind = ParamKind::Int {
     max: i64::MAX,
 };
 
+/// A leaf size of the BVH, `leaf` or `min_leaf`; `auto` is `BvhConfig::auto_leaf` of the
+/// width, `min_leaf`'s capped at `leaf`.
+const fn bvh_leaf_size(key: &'static str) -> ParamSpec {
+    ParamSpec {
+        key,
+        default: ParamValue::Auto,
+        kind: ParamKind::IntOrAuto {
+            min: *BvhConfig::LEAF.start() as i64,
+            max: *BvhConfig::LEAF.end() as i64,
+        },
+        only_when: None,
+    }
+}
+
 /// The depth limit of the k-d trees.
 const KD_MAX_DEPTH: ParamSpec = ParamSpec {
     key: "max_depth",
@@ -455,25 +469,8 @@ pub const BUILTIN: &[Entry] = &[
                 },
                 only_when: Some(("builder", "binned")),
             },
-            // `auto`: `BvhConfig::auto_leaf` of the width, `min_leaf` capped at `leaf`.
-            ParamSpec {
-                key: "leaf",
-                default: ParamValue::Auto,
-                kind: ParamKind::IntOrAuto {
-                    min: *BvhConfig::LEAF.start() as i64,
-                    max: *BvhConfig::LEAF.end() as i64,
-                },
-                only_when: None,
-            },
-            ParamSpec {
-                key: "min_leaf",
-                default: ParamValue::Auto,
-                kind: ParamKind::IntOrAuto {
-                    min: *BvhConfig::LEAF.start() as i64,
-                    max: *BvhConfig::LEAF.end() as i64,
-                },
-                only_when: None,
-            },
+            bvh_leaf_size("leaf"),
+            bvh_leaf_size("min_leaf"),
             ParamSpec {
                 key: "width",
                 default: ParamValue::Choice(BvhConfig::DEFAULT_WIDTH_NAME),
