@@ -136,14 +136,17 @@ impl BvhConfig {
     /// split the scanned bunny down to 1.45 primitives a leaf, while a leaf block of the
     /// wide forms tests four triangles in the time of one (Embree stops at four, its
     /// `minLeafSize`, for its four-triangle leaves). Measured with `raylab bench` on
-    /// real:bunny, real:dragon-res2, the teapot and soup?n=100000 (`results/bench/`, the
-    /// `leaf=8,min_leaf=8` column, beside alternating processes of the old trees):
-    /// stopping at four made the 4-wide form faster on random and shadow rays and as fast
-    /// on primary ones, and cut its build time by a third; stopping at eight, two blocks,
-    /// was faster again on every scene and ray kind, in less memory. The binary form tests
+    /// real:bunny, real:dragon-res2 and soup?n=100000 in alternating processes against
+    /// the old trees, stopping at four made the 4-wide form faster on random and shadow
+    /// rays and as fast on primary ones, and cut its build time by a third. In one run per
+    /// scene (those three and the teapot) and ray kind of fifteen round-robin rounds,
+    /// stopping at eight, two blocks, was 1.02 to 1.18 times as fast again on every scene
+    /// and ray kind, in 58 instead of 68 bytes a primitive (`results/bench/`'s
+    /// `leaf=4,min_leaf=1` column compares the old trees with it). The binary form tests
     /// its leaves one primitive at a time, and stopping at four (pbrt-v4's
-    /// `maxPrimsInNode` default) was its fastest of 1, 2, 4 and 8 on the bunny's and the
-    /// teapot's random rays.
+    /// `maxPrimsInNode` default) was its fastest of 1, 2, 4 and 8 on the bunny's random
+    /// and primary rays and on the teapot's primary rays, and within 2% of the fastest
+    /// (2) on the teapot's random rays, one round-robin run each.
     pub const fn auto_leaf(width: u32) -> u32 {
         if width == 2 { 4 } else { 8 }
     }
