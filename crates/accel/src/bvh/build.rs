@@ -43,7 +43,7 @@ pub struct PrimInfo {
 #[derive(Clone, Debug, Default)]
 pub struct BuildTree {
     /// Nodes; the root is at 0 when there is any. The parallel builds leave slots that
-    /// no link reaches (see [`subtree`]), holding empty leaves.
+    /// no link reaches (see `subtree`), holding empty leaves.
     pub nodes: Vec<BuildNode>,
     /// How many nodes the tree has, the slots no link reaches aside.
     pub len: usize,
