@@ -1,7 +1,8 @@
 //! The wide form's triangles copied, in the order of the leaves' primitive ids, into
 //! blocks of four stored lane by lane ([`TriBlock`]): position `p` of the id list is
-//! lane `p % 4` of block `p / 4`, so a leaf (a range of ids) is a range of lanes over one
-//! or two blocks and needs no index of its own. A leaf's triangles are then tested four
+//! lane `p % 4` of block `p / 4`, so a leaf (a range of ids) is a range of lanes over a
+//! few blocks (one to three for the default eight primitives at most) and needs no index
+//! of its own. A leaf's triangles are then tested four
 //! at a time from memory laid out in leaf order: no lookup of each id in the primitive
 //! set, no branch per primitive on its kind. The stream costs what the scene's own
 //! triangle array does (36 bytes a triangle plus the block's ids), so the structure's
