@@ -157,9 +157,12 @@ impl Bins {
     /// `⌊(centroid − lo)·scale⌋`, the maximum centroid landing in the last bin, computed
     /// for the three axes at once.
     ///
-    /// The occupied bins are read off the counts afterwards rather than marked per
-    /// primitive: marking is a read-modify-write of the same word for every primitive,
-    /// a chain through memory that the fill would wait on.
+    /// The occupied bins of a node with at least as many primitives as bins are read
+    /// off the counts afterwards rather than marked per primitive: marking is a
+    /// read-modify-write of the same word for every primitive, a chain through memory
+    /// that the fill would wait on. A node with fewer primitives marks them, which costs
+    /// less than reading every bin (with 256 bins, reading them all made the bunny's
+    /// build 40% slower).
     fn fill(&mut self, items: &[PrimInfo], lo: Vec3A, scale: Vec3A) {
         for (bins, occupied) in self.bins.iter_mut().zip(&mut self.occupied) {
             for b in std::mem::take(occupied).ascending() {
@@ -167,6 +170,7 @@ impl Bins {
             }
         }
         let last = self.bins[0].len() - 1;
+        let mark = items.len() <= last;
         for p in items {
             let bounds = Lanes {
                 min: p.bounds.min.into(),
@@ -178,7 +182,13 @@ impl Bins {
                 let bin = &mut self.bins[axis][b];
                 bin.count += 1;
                 bin.bounds.grow(bounds);
+                if mark {
+                    self.occupied[axis].insert(b);
+                }
             }
+        }
+        if mark {
+            return;
         }
         for (bins, occupied) in self.bins.iter().zip(&mut self.occupied) {
             for (b, bin) in bins.iter().enumerate() {
