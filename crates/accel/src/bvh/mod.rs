@@ -42,6 +42,7 @@ use node::{LinearNode, NodePair};
 use obb::Obb;
 use quantized::QuantNode;
 use raylab_geom::{Hit, Ray};
+use rayon::prelude::*;
 use std::marker::PhantomData;
 use std::ops::ControlFlow;
 use std::time::Duration;
@@ -238,18 +239,23 @@ struct WideForm<N, const W: usize> {
 
 impl<const W: usize> WideForm<WideNode<W>, W> {
     fn new(tree: &build::BuildTree, prims: &PrimitiveSet) -> Self {
-        let wide = wide::collapse::<W>(tree);
+        // The collapse is one walk down the tree; the blocks are made on the pool
+        // meanwhile, so a second thread is not idle while the first collapses.
+        let (wide, blocks) = rayon::join(
+            || wide::collapse::<W>(tree),
+            || Blocks::new(&tree.prim_ids, prims),
+        );
         Self {
             nodes: wide.nodes,
             depth: wide.depth,
-            blocks: Blocks::new(&tree.prim_ids, prims),
+            blocks,
         }
     }
 
     /// The same tree with every node quantized.
     fn quantized(self) -> WideForm<QuantNode<W>, W> {
         WideForm {
-            nodes: self.nodes.iter().map(QuantNode::new).collect(),
+            nodes: self.nodes.par_iter().map(QuantNode::new).collect(),
             depth: self.depth,
             blocks: self.blocks,
         }
