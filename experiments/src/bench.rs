@@ -58,6 +58,10 @@ pub struct BenchArgs {
     /// Name of the experiment, for the CSV's first column.
     #[arg(long, default_value = "bench")]
     experiment: String,
+    /// The structure every row's paired time ratio is taken against, one of `--accel`
+    /// (e.g. `bvh:width=2`); by default `bvh` when it is benched, else the first.
+    #[arg(long, value_name = "ACCEL")]
+    rel_to: Option<String>,
     /// Also write the rows as CSV here (and `run.json` beside it).
     #[arg(long, value_name = "OUT.csv")]
     csv: Option<PathBuf>,
@@ -137,6 +141,18 @@ struct RunInfo {
 /// Runs the benchmark, prints its table; returns the number of mismatching rays.
 pub fn run(args: &BenchArgs) -> Result<u64> {
     let configs = AccelConfig::parse_list(&args.accel).context("--accel")?;
+    // Checked before anything is built, so a wrong name costs no run.
+    let rel_to = match &args.rel_to {
+        Some(spec) => {
+            let label = AccelConfig::parse(spec).context("--rel-to")?.label();
+            anyhow::ensure!(
+                configs.iter().any(|c| c.label() == label),
+                "--rel-to: {label} is not one of the structures --accel names"
+            );
+            label
+        }
+        None => AccelConfig::parse("bvh")?.label(),
+    };
     let kind = args.kind;
     // Read first, so that a bad file is the one line printed.
     let from_file = args
@@ -221,11 +237,11 @@ pub fn run(args: &BenchArgs) -> Result<u64> {
         })
         .collect();
     bar.finish_and_clear();
-    // Ratios against the default BVH when it was benched, else the first structure.
-    let bvh = AccelConfig::parse("bvh")?.label();
+    // Ratios against `--rel-to`, else the default BVH when it was benched, else the
+    // first structure.
     let reference = rows
         .iter()
-        .position(|r| r.config.label() == bvh)
+        .position(|r| r.config.label() == rel_to)
         .unwrap_or(0);
     let (ref_label, ref_passes, ref_rays) = (
         rows[reference].config.label(),

@@ -167,6 +167,53 @@ fn bench_times_the_rays_of_a_file() {
     ]));
 }
 
+/// `--rel-to` names the structure every paired ratio is against: its own ratio is 1,
+/// and every row says so in `rel_to`; without it the default `bvh` is the reference.
+#[test]
+fn bench_takes_its_ratios_against_rel_to() {
+    let run = |extra: &[&str]| {
+        let dir = tempfile::tempdir().unwrap();
+        let csv = dir.path().join("b.csv");
+        let mut all = vec![
+            "bench",
+            "--scene",
+            "builtin:soup?n=300&seed=2",
+            "--accel",
+            "bvh,bvh:width=2,grid",
+            "--rays",
+            "200",
+            "--repeats",
+            "2",
+            "--csv",
+            csv.to_str().unwrap(),
+        ];
+        all.extend_from_slice(extra);
+        let o = raylab(&all);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        csv_rows(&std::fs::read_to_string(&csv).unwrap())
+    };
+    let bvh = "bvh:builder=binned,bins=16,leaf=auto,min_leaf=auto,width=4,isa=auto,quantized=off";
+    let binary = "bvh:builder=binned,bins=16,leaf=auto,min_leaf=auto,width=2,isa=auto,\
+                  quantized=off,bounds=aabb";
+    for (extra, reference, index) in [
+        (&[][..], bvh, 0),
+        (&["--rel-to", "bvh:width=2"][..], binary, 1),
+    ] {
+        let rows = run(extra);
+        for r in &rows {
+            assert_eq!(r["rel_to"], reference, "{extra:?}: {r:?}");
+        }
+        let rel = |i: usize| rows[i]["rel_median"].parse::<f64>().unwrap();
+        assert_eq!(rel(index), 1.0, "{extra:?}: {:?}", rows[index]);
+        assert_ne!(
+            rel(2),
+            1.0,
+            "the grid is not its own reference: {:?}",
+            rows[2]
+        );
+    }
+}
+
 #[test]
 fn bench_bad_arguments_exit_2() {
     for (args, want) in [
@@ -180,6 +227,11 @@ fn bench_bad_arguments_exit_2() {
         (vec!["--repeats", "0"], "--repeats"),
         (vec!["--threads", "-1"], "or 0 for every core"),
         (vec!["--threads", "100000"], "limit of 1024"),
+        (
+            vec!["--rel-to", "grid"],
+            "--rel-to: grid:lambda=2,mailbox=on,levels=1 is not one of the structures",
+        ),
+        (vec!["--rel-to", "bvh:width=3"], "--rel-to"),
     ] {
         let mut all = vec!["bench", "--scene", "builtin:spheres", "--accel", "bvh"];
         all.extend(args);
