@@ -172,10 +172,7 @@ fn bench_times_the_rays_of_a_file() {
 #[test]
 fn bench_takes_its_ratios_against_rel_to() {
     let run = |extra: &[&str]| {
-        let dir = tempfile::tempdir().unwrap();
-        let csv = dir.path().join("b.csv");
-        let mut all = vec![
-            "bench",
+        let mut args = vec![
             "--scene",
             "builtin:soup?n=300&seed=2",
             "--accel",
@@ -184,13 +181,9 @@ fn bench_takes_its_ratios_against_rel_to() {
             "200",
             "--repeats",
             "2",
-            "--csv",
-            csv.to_str().unwrap(),
         ];
-        all.extend_from_slice(extra);
-        let o = raylab(&all);
-        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-        csv_rows(&std::fs::read_to_string(&csv).unwrap())
+        args.extend_from_slice(extra);
+        csv_rows(&bench_csv(&args))
     };
     let bvh = "bvh:builder=binned,bins=16,leaf=auto,min_leaf=auto,width=4,isa=auto,quantized=off";
     let binary = "bvh:builder=binned,bins=16,leaf=auto,min_leaf=auto,width=2,isa=auto,\
@@ -241,7 +234,6 @@ fn bench_bad_arguments_exit_2() {
 }
 
 /// The CSV of a `bench` with `args` that must succeed.
-#[cfg(feature = "embree")]
 fn bench_csv(args: &[&str]) -> String {
     let dir = tempfile::tempdir().unwrap();
     let csv = dir.path().join("b.csv");
