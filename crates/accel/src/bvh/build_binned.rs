@@ -43,7 +43,13 @@ struct Occupied([u64; 4]);
 impl Occupied {
     #[inline]
     fn insert(&mut self, bin: usize) {
-        self.0[bin / 64] |= 1 << (bin % 64);
+        self.insert_if(bin, true);
+    }
+
+    /// [`Occupied::insert`] when `on`, without a branch.
+    #[inline]
+    fn insert_if(&mut self, bin: usize, on: bool) {
+        self.0[bin / 64] |= u64::from(on) << (bin % 64);
     }
 
     /// The occupied bins, lowest first.
@@ -192,7 +198,7 @@ impl Bins {
         }
         for (bins, occupied) in self.bins.iter().zip(&mut self.occupied) {
             for (b, bin) in bins.iter().enumerate() {
-                occupied.0[b / 64] |= u64::from(bin.count > 0) << (b % 64);
+                occupied.insert_if(b, bin.count > 0);
             }
         }
     }
